@@ -1,0 +1,221 @@
+"""The controller protocol: plain observations in, plain commands out.
+
+Controllers never touch SUMO. The executor (``platoonopt.sumo``) turns simulation state into an
+:class:`Observation` every control period, calls :meth:`Controller.decide`, and applies the returned
+commands itself. Any object with ``reset`` and ``decide`` is a controller, so the heuristic and the
+optimizer are interchangeable and testable on synthetic inputs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
+
+from platoonopt.errors import ConfigError
+
+if TYPE_CHECKING:
+    from platoonopt.fuel import FuelModel
+
+Branch = Literal["main", "ramp"]
+
+
+@dataclass(frozen=True)
+class JunctionInfo:
+    """What a controller knows about one coordinated junction.
+
+    ``downstream_m`` maps each edge id after the merge to its distance (m) from the junction, measured
+    at the edge's start along the mainline, so a controller can tell how far two routes run together.
+    """
+
+    junction_id: str
+    d1_m: float
+    d2_m: float
+    threshold_s: float
+    downstream_m: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class ControlContext:
+    """Fixed facts of one run, given to :meth:`Controller.reset` before the first step."""
+
+    junctions: tuple[JunctionInfo, ...]
+    v0_mps: float
+    v_cap_mps: float
+    accel_mps2: float
+    decel_mps2: float
+    eta: float
+    step_length_s: float
+    control_period_s: float
+    fuel_model: FuelModel | None = None
+    seed: int = 0
+
+    def junction(self, junction_id: str) -> JunctionInfo:
+        for info in self.junctions:
+            if info.junction_id == junction_id:
+                return info
+        known = ", ".join(j.junction_id for j in self.junctions)
+        raise KeyError(f"unknown junction {junction_id!r}; known: {known}")
+
+
+@dataclass(frozen=True)
+class DetectionEvent:
+    """A controlled vehicle (CAV) passed the loop detector ``d1_m`` upstream of a junction."""
+
+    vehicle_id: str
+    junction_id: str
+    branch: Branch
+    time_s: float
+    speed_mps: float
+    dist_to_junction_m: float
+    route_edges: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """Measured state of one controlled vehicle at the observation time.
+
+    ``junction_id`` and ``dist_to_junction_m`` are set while the vehicle is inside a coordination zone
+    (between a detector and its junction); otherwise they are ``None``.
+    """
+
+    vehicle_id: str
+    speed_mps: float
+    accel_mps2: float
+    edge_id: str
+    junction_id: str | None = None
+    dist_to_junction_m: float | None = None
+    platoon_leader_id: str | None = None
+
+
+@dataclass(frozen=True)
+class JunctionPassage:
+    """A controlled vehicle crossed a junction (the end of its approach) at ``time_s``."""
+
+    vehicle_id: str
+    junction_id: str
+    branch: Branch
+    time_s: float
+
+
+@dataclass(frozen=True)
+class Observation:
+    """Everything a controller sees at one control instant.
+
+    ``detections`` and ``passages`` hold only what happened since the previous observation;
+    ``vehicles`` holds every controlled vehicle currently in the network; ``exited`` the ids that
+    left the network since the previous observation.
+    """
+
+    time_s: float
+    detections: tuple[DetectionEvent, ...] = ()
+    passages: tuple[JunctionPassage, ...] = ()
+    vehicles: Mapping[str, VehicleState] = field(default_factory=dict)
+    exited: tuple[str, ...] = ()
+
+
+# --- commands ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SetSpeed:
+    """Hold ``speed_mps`` (the executor never applies more than the cap V̂f)."""
+
+    vehicle_id: str
+    speed_mps: float
+
+
+@dataclass(frozen=True)
+class ReleaseSpeed:
+    """Hand the vehicle's speed back to SUMO's car-following model."""
+
+    vehicle_id: str
+
+
+@dataclass(frozen=True)
+class JoinPlatoon:
+    """``vehicle_id`` is to platoon behind ``leader_id`` after ``junction_id``.
+
+    The executor switches it to the CACC follower type once within r1 of its predecessor, counts it
+    as platooned while within r2, and releases it when the platoon splits.
+    """
+
+    vehicle_id: str
+    leader_id: str
+    junction_id: str
+
+
+@dataclass(frozen=True)
+class LeavePlatoon:
+    """Dissolve ``vehicle_id``'s platoon membership (it drives alone again)."""
+
+    vehicle_id: str
+
+
+Command = SetSpeed | ReleaseSpeed | JoinPlatoon | LeavePlatoon
+
+
+@runtime_checkable
+class Controller(Protocol):
+    """One verb: given what is observed now, say what to do."""
+
+    name: str
+
+    def reset(self, context: ControlContext) -> None:
+        """Forget all state and prepare for a new run described by ``context``."""
+
+    def decide(self, observation: Observation) -> Sequence[Command]:
+        """Return the commands to apply now (possibly none)."""
+
+
+class NoControl:
+    """The uncoordinated baseline: every vehicle drives as SUMO's car-following model says."""
+
+    name = "none"
+
+    def reset(self, context: ControlContext) -> None:
+        return None
+
+    def decide(self, observation: Observation) -> Sequence[Command]:
+        return ()
+
+
+# --- registry ---------------------------------------------------------------------------------
+
+ControllerFactory = Callable[..., Controller]
+_REGISTRY: dict[str, ControllerFactory] = {"none": NoControl}
+
+
+def register_controller(name: str, factory: ControllerFactory) -> None:
+    """Make ``factory`` available as ``make_controller(name, ...)``; names are unique."""
+    if name in _REGISTRY and _REGISTRY[name] is not factory:
+        raise ValueError(f"controller {name!r} is already registered")
+    _REGISTRY[name] = factory
+
+
+def controller_names() -> tuple[str, ...]:
+    _load_builtin_controllers()
+    return tuple(sorted(_REGISTRY))
+
+
+def make_controller(name: str, **params: object) -> Controller:
+    """Instantiate the controller registered as ``name``; unknown names list the known ones."""
+    _load_builtin_controllers()
+    try:
+        factory = _REGISTRY[name]
+    except KeyError:
+        raise ConfigError("controller", f"unknown controller {name!r}; known: {', '.join(sorted(_REGISTRY))}") from None
+    return factory(**params)
+
+
+def _load_builtin_controllers() -> None:
+    # Importing the modules registers their controllers; done lazily so that importing the
+    # protocol stays cheap and free of solver imports.
+    import importlib
+
+    for module in ("threshold", "mpc"):
+        try:
+            importlib.import_module(f"platoonopt.controllers.{module}")
+        except ModuleNotFoundError as exc:
+            if exc.name != f"platoonopt.controllers.{module}":
+                raise

@@ -1,0 +1,193 @@
+"""Run parameters shared by every scenario, validated against their ranges.
+
+:class:`RunParams` is frozen; ``with_overrides({"d1_m": "1500", "threshold_s.J3": "10"})`` returns a
+validated copy, which is what ``--set key=value`` uses everywhere. Per-junction thresholds are set
+with keys ``threshold_s.<junction id>``; ``threshold_s`` alone is the default for all junctions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
+
+from platoonopt.errors import ConfigError, check_range
+
+MPH_TO_MPS = 0.44704
+
+
+@dataclass(frozen=True)
+class Bound:
+    lo: float | None
+    hi: float | None
+    lo_open: bool = False
+    hi_open: bool = False
+
+
+#: Allowed range of each numeric parameter.
+BOUNDS: Mapping[str, Bound] = MappingProxyType(
+    {
+        "duration_s": Bound(0, 3 * 3600 * 4, lo_open=True),
+        "step_length_s": Bound(0.05, 2.0),
+        "control_period_s": Bound(0.05, 60.0),
+        "d1_m": Bound(0, 5000, lo_open=True),
+        "d2_m": Bound(0, 50000, lo_open=True),
+        "v0_mps": Bound(0, 60, lo_open=True),
+        "v_cap_mps": Bound(0, 60, lo_open=True),
+        "v_min_mps": Bound(0, 60, lo_open=True),
+        "accel_mps2": Bound(0, 5, lo_open=True),
+        "decel_mps2": Bound(0, 9, lo_open=True),
+        "eta": Bound(0, 1, hi_open=True),
+        "r1_m": Bound(0, 1000, lo_open=True),
+        "r2_m": Bound(0, 200, lo_open=True),
+        "cav_ratio": Bound(0, 1),
+        "background_ratio": Bound(0, 1),
+        "threshold_s": Bound(0, 3600),
+        "platoon_gap_s": Bound(0, 10),
+        "max_platoon_size": Bound(1, 50),
+    }
+)
+
+
+@dataclass(frozen=True)
+class RunParams:
+    """Parameters of one simulation; every field carries its unit in its name.
+
+    Attributes:
+        duration_s: simulated time; demand is generated only inside it.
+        step_length_s: SUMO integration step.
+        control_period_s: how often the controller is asked to decide (a multiple of the step).
+        d1_m: coordination radius: detectors sit this far upstream of each junction.
+        d2_m: cruising distance after each junction over which platooning saves fuel.
+        v0_mps: cruise speed of the controlled trucks (their desired speed when uncoordinated).
+        v_cap_mps: catch-up speed cap V̂f (paper: 40 mph); must exceed ``v0_mps``.
+        v_min_mps: lowest speed a coordinated leader may be slowed to (optimizing controllers).
+        accel_mps2: acceleration of a catching-up truck (also its vType ``accel``).
+        decel_mps2: comfortable deceleration of the trucks (their vType ``decel``).
+        eta: fraction of fuel a trailing platoon member saves while within ``r2_m`` of its predecessor.
+        r1_m: gap below which a follower switches to the CACC follower type.
+        r2_m: gap at and below which a follower counts as platooned (``r2_m <= r1_m``).
+        cav_ratio: share of every O-D flow that is controlled trucks.
+        background_ratio: share of every O-D flow that is uncontrolled passenger cars.
+        threshold_s: headway threshold r at every junction without its own entry.
+        junction_thresholds_s: per-junction thresholds, junction id -> seconds.
+        platoon_gap_s: arrival-time spacing a follower keeps behind the vehicle it joins at the junction.
+        max_platoon_size: largest platoon (leader included) a controller may form.
+        cav_emission_class: HBEFA3 class of controlled trucks.
+        background_emission_class: HBEFA3 class of background cars.
+    """
+
+    duration_s: float = 1800.0
+    step_length_s: float = 0.5
+    control_period_s: float = 1.0
+    d1_m: float = 1000.0
+    d2_m: float = 1000.0
+    v0_mps: float = 30 * MPH_TO_MPS
+    v_cap_mps: float = 40 * MPH_TO_MPS
+    v_min_mps: float = 20 * MPH_TO_MPS
+    accel_mps2: float = 0.5
+    decel_mps2: float = 1.0
+    eta: float = 0.1
+    r1_m: float = 150.0
+    r2_m: float = 20.0
+    cav_ratio: float = 0.1
+    background_ratio: float = 0.0
+    threshold_s: float = 10.0
+    junction_thresholds_s: Mapping[str, float] = field(default_factory=dict)
+    platoon_gap_s: float = 1.0
+    max_platoon_size: int = 10
+    cav_emission_class: str = "HBEFA3/HDV_D_EU6"
+    background_emission_class: str = "HBEFA3/PC_G_EU4"
+
+    def __post_init__(self) -> None:
+        for name, bound in BOUNDS.items():
+            value = check_range(name, getattr(self, name), bound.lo, bound.hi, lo_open=bound.lo_open, hi_open=bound.hi_open)
+            object.__setattr__(self, name, int(value) if name == "max_platoon_size" else value)
+        thresholds = {}
+        b = BOUNDS["threshold_s"]
+        for jid, value in dict(self.junction_thresholds_s).items():
+            thresholds[str(jid)] = check_range(f"threshold_s.{jid}", value, b.lo, b.hi)
+        object.__setattr__(self, "junction_thresholds_s", MappingProxyType(thresholds))
+        if self.v_cap_mps <= self.v0_mps:
+            raise ConfigError("v_cap_mps", f"must exceed v0_mps ({self.v0_mps:g}), got {self.v_cap_mps:g}")
+        if self.v_min_mps > self.v0_mps:
+            raise ConfigError("v_min_mps", f"must not exceed v0_mps ({self.v0_mps:g}), got {self.v_min_mps:g}")
+        if self.r2_m > self.r1_m:
+            raise ConfigError("r2_m", f"must not exceed r1_m ({self.r1_m:g}), got {self.r2_m:g}")
+        ratio = self.control_period_s / self.step_length_s
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ConfigError(
+                "control_period_s",
+                f"must be a positive multiple of step_length_s ({self.step_length_s:g}), got {self.control_period_s:g}",
+            )
+        for name in ("cav_emission_class", "background_emission_class"):
+            value = getattr(self, name)
+            if not isinstance(value, str) or not value.startswith("HBEFA3/"):
+                raise ConfigError(name, f"must be an HBEFA3 class such as 'HBEFA3/HDV', got {value!r}")
+
+    def threshold_for(self, junction_id: str) -> float:
+        """The headway threshold r (s) in force at ``junction_id``."""
+        return self.junction_thresholds_s.get(junction_id, self.threshold_s)
+
+    def with_overrides(self, overrides: Mapping[str, object], junction_ids: tuple[str, ...] | None = None) -> RunParams:
+        """A validated copy with ``overrides`` applied; values may be strings (from ``--set``).
+
+        ``junction_ids``, when given, restricts ``threshold_s.<id>`` keys to those junctions.
+        """
+        changes: dict[str, object] = {}
+        thresholds = dict(self.junction_thresholds_s)
+        known = {f.name: f for f in fields(self) if f.name != "junction_thresholds_s"}
+        for key, raw in overrides.items():
+            if key.startswith("threshold_s."):
+                jid = key.split(".", 1)[1]
+                if junction_ids is not None and jid not in junction_ids:
+                    raise ConfigError(key, f"unknown junction {jid!r}; known: {', '.join(junction_ids)}")
+                b = BOUNDS["threshold_s"]
+                thresholds[jid] = check_range(key, raw, b.lo, b.hi)
+                continue
+            if key not in known:
+                names = sorted([*known, "threshold_s.<junction>"])
+                raise ConfigError(key, f"unknown parameter; known: {', '.join(names)}")
+            changes[key] = _coerce(key, raw, getattr(self, key))
+        return dataclasses.replace(self, **changes, junction_thresholds_s=thresholds)
+
+    def as_dict(self) -> dict[str, object]:
+        """Plain, JSON-ready mapping of every parameter (per-junction thresholds flattened)."""
+        out: dict[str, object] = {}
+        for f in fields(self):
+            if f.name == "junction_thresholds_s":
+                for jid, value in sorted(self.junction_thresholds_s.items()):
+                    out[f"threshold_s.{jid}"] = value
+            else:
+                out[f.name] = getattr(self, f.name)
+        return out
+
+
+def _coerce(key: str, raw: object, current: object) -> object:
+    if isinstance(current, str):
+        return str(raw)
+    if isinstance(current, int) and not isinstance(current, bool):
+        try:
+            value = float(raw)
+        except (TypeError, ValueError):
+            raise ConfigError(key, f"expected an integer, got {raw!r}") from None
+        if not math.isfinite(value) or value != int(value):
+            raise ConfigError(key, f"expected an integer, got {raw!r}")
+        return int(value)
+    try:
+        return float(raw)
+    except (TypeError, ValueError):
+        raise ConfigError(key, f"expected a number, got {raw!r}") from None
+
+
+def parse_set_options(items: list[str] | None) -> dict[str, str]:
+    """Turn ``["d1_m=1500", "threshold_s.J3=10"]`` into a mapping; malformed items are errors."""
+    out: dict[str, str] = {}
+    for item in items or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip() or not value.strip():
+            raise ConfigError("--set", f"expected key=value, got {item!r}")
+        out[key.strip()] = value.strip()
+    return out

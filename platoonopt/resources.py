@@ -1,0 +1,28 @@
+"""Locate the data shipped with the package (``models/`` and ``scenarios/``).
+
+In a source checkout or an editable install the folders sit at the repository top level; a built
+wheel carries them as ``platoonopt/_data/{models,scenarios}``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
+
+def _data_dir(name: str) -> Path:
+    for candidate in (_PACKAGE_DIR / "_data" / name, _PACKAGE_DIR.parent / name):
+        if candidate.is_dir():
+            return candidate
+    raise FileNotFoundError(f"platoonopt data folder {name!r} not found next to {_PACKAGE_DIR}")
+
+
+def models_dir() -> Path:
+    """Folder of shipped model data (fuel coefficient tables, vehicle types, η assumptions)."""
+    return _data_dir("models")
+
+
+def scenarios_dir() -> Path:
+    """Folder of shipped scenario definitions and their O-D tables."""
+    return _data_dir("scenarios")
