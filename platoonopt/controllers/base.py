@@ -76,7 +76,11 @@ class VehicleState:
     """Measured state of one controlled vehicle at the observation time.
 
     ``junction_id`` and ``dist_to_junction_m`` are set while the vehicle is inside a coordination zone
-    (between a detector and its junction); otherwise they are ``None``.
+    (between a detector and its junction); ``cruise_junction_id`` and ``dist_past_junction_m`` while it
+    is inside a cruising zone (within D2 after a junction); otherwise they are ``None``.
+    ``leader_id``/``leader_gap_m`` are SUMO's vehicle directly ahead on the same lane (bumper to
+    bumper gap), ``platoon_leader_id`` the platoon the executor has it in, and ``platooned`` whether it
+    is a trailing member within r2 of its predecessor right now.
     """
 
     vehicle_id: str
@@ -85,7 +89,12 @@ class VehicleState:
     edge_id: str
     junction_id: str | None = None
     dist_to_junction_m: float | None = None
+    cruise_junction_id: str | None = None
+    dist_past_junction_m: float | None = None
+    leader_id: str | None = None
+    leader_gap_m: float | None = None
     platoon_leader_id: str | None = None
+    platooned: bool = False
 
 
 @dataclass(frozen=True)
