@@ -1,0 +1,412 @@
+"""Parameter sweeps: the cartesian product of parameter values, times seeds, run in parallel.
+
+A sweep expands a grid (``{"threshold_s": [0, 10, 20], "d2_m": [500, 1000]}``; any
+:class:`~platoonopt.params.RunParams` key, per-junction thresholds ``threshold_s.J3``, ``controller``
+and controller parameters ``controller.<name>``) into :class:`RunSpec` objects, one per grid point
+and seed. Every grid point is validated before any simulation starts. Each simulation runs in a
+fresh process (libsumo holds one simulation per process), on a local pool or a ``dask.distributed``
+cluster (:mod:`platoonopt.sweep_backends`). With ``out`` given, each run is saved as soon as it
+finishes (:mod:`platoonopt.sweep_store`) and a repeated sweep into the same folder computes only
+the runs that are missing. The result is one table, one row per run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+import os
+import sys
+import types
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from platoonopt.errors import ConfigError
+from platoonopt.sweep_store import read_results, results_table
+
+__all__ = [
+    "RunSpec",
+    "expand_grid",
+    "parse_grid_options",
+    "plan_sweep",
+    "read_results",
+    "results_table",
+    "run_id",
+    "sweep",
+]
+
+#: Grid keys that are not run parameters.
+CONTROLLER_KEY = "controller"
+CONTROLLER_PARAM_PREFIX = "controller."
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One simulation of a sweep: what the executor is called with, and the grid point it belongs to.
+
+    Attributes:
+        run_id: stable hash of scenario, resolved parameters, controller and seed.
+        scenario: shipped scenario name or absolute path of a scenario file.
+        controller: registered controller name.
+        seed: random seed of the demand and of SUMO.
+        overrides: parameter overrides passed to the executor (``--set`` values and grid values).
+        controller_params: keyword arguments of the controller.
+        baseline: also run the uncoordinated twin (for ΔF1/ΔF2).
+        point: the grid values of this run, typed as the parameters are (table columns).
+    """
+
+    run_id: str
+    scenario: str
+    controller: str
+    seed: int
+    overrides: tuple[tuple[str, Any], ...]
+    controller_params: tuple[tuple[str, Any], ...]
+    baseline: bool
+    point: tuple[tuple[str, Any], ...]
+
+    def to_json(self) -> str:
+        return json.dumps(
+            {
+                "run_id": self.run_id,
+                "scenario": self.scenario,
+                "controller": self.controller,
+                "seed": self.seed,
+                "overrides": dict(self.overrides),
+                "controller_params": dict(self.controller_params),
+                "baseline": self.baseline,
+                "point": dict(self.point),
+            },
+            sort_keys=True,
+        )
+
+
+# --- grid -----------------------------------------------------------------------------------------
+
+
+def parse_grid_options(items: Sequence[str] | None) -> dict[str, tuple[str, ...]]:
+    """Turn ``["threshold_s=0,10,20", "d2_m=500:2000:500"]`` into a grid mapping.
+
+    Values are a comma-separated list, or ``start:stop:step`` (inclusive of ``stop``).
+    """
+    grid: dict[str, tuple[str, ...]] = {}
+    for item in items or []:
+        key, sep, raw = item.partition("=")
+        key = key.strip()
+        if not sep or not key or not raw.strip():
+            raise ConfigError("--grid", f"expected key=v1,v2,... or key=start:stop:step, got {item!r}")
+        if key in grid:
+            raise ConfigError("--grid", f"key {key!r} given twice")
+        grid[key] = _parse_values(key, raw.strip())
+    return grid
+
+
+def _parse_values(key: str, raw: str) -> tuple[str, ...]:
+    if ":" in raw and "," not in raw:
+        parts = raw.split(":")
+        if len(parts) != 3:
+            raise ConfigError(key, f"a range is start:stop:step, got {raw!r}")
+        try:
+            start, stop, step = (float(p) for p in parts)
+        except ValueError:
+            raise ConfigError(key, f"a range is start:stop:step with numbers, got {raw!r}") from None
+        if not (math.isfinite(start) and math.isfinite(stop) and step > 0 and stop >= start):
+            raise ConfigError(key, f"range {raw!r} needs step > 0 and stop >= start")
+        count = int(math.floor((stop - start) / step + 1e-9)) + 1
+        if count > 10000:
+            raise ConfigError(key, f"range {raw!r} has {count} values; at most 10000")
+        return tuple(f"{start + i * step:.10g}" for i in range(count))
+    values = tuple(v.strip() for v in raw.split(","))
+    if any(not v for v in values):
+        raise ConfigError(key, f"empty value in {raw!r}")
+    if len(set(values)) != len(values):
+        raise ConfigError(key, f"repeated value in {raw!r}")
+    return values
+
+
+def expand_grid(grid: Mapping[str, Sequence[Any]]) -> list[dict[str, Any]]:
+    """Cartesian product of the grid, first key varying slowest; an empty grid is one empty point."""
+    keys = list(grid)
+    for key in keys:
+        values = grid[key]
+        if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) == 0:
+            raise ConfigError(key, "grid values must be a non-empty list")
+    return [dict(zip(keys, combo, strict=True)) for combo in itertools.product(*(grid[k] for k in keys))]
+
+
+def _grid_list(grid: Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Sequence[Any]]] | None) -> list:
+    if grid is None:
+        return [{}]
+    if isinstance(grid, Mapping):
+        return [grid]
+    grids = list(grid)
+    if not grids or not all(isinstance(g, Mapping) for g in grids):
+        raise ConfigError("grid", "expected a mapping of key -> values, or a non-empty list of such mappings")
+    return grids
+
+
+def _seed_list(seeds: int | Sequence[int]) -> tuple[int, ...]:
+    if isinstance(seeds, int) and not isinstance(seeds, bool):
+        if seeds < 1 or seeds > 100000:
+            raise ConfigError("seeds", f"number of seeds must be in [1, 100000], got {seeds}")
+        return tuple(range(seeds))
+    out = tuple(int(s) for s in seeds)
+    if not out or len(set(out)) != len(out) or min(out) < 0:
+        raise ConfigError("seeds", f"expected distinct non-negative seeds, got {list(seeds)}")
+    return out
+
+
+# --- run specs ------------------------------------------------------------------------------------
+
+
+def plan_sweep(
+    scenario: str | os.PathLike[str],
+    grid: Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Sequence[Any]]] | None = None,
+    *,
+    seeds: int | Sequence[int] = 1,
+    controller: str = "none",
+    overrides: Mapping[str, Any] | None = None,
+    controller_params: Mapping[str, Any] | None = None,
+    baseline: bool = False,
+) -> tuple[RunSpec, ...]:
+    """Validate a sweep and list its runs (grid order, seeds innermost), without running anything.
+
+    ``grid`` may be a list of grids: the runs of each, without duplicates. Raises
+    :class:`ConfigError` for an unknown key, an out-of-range value or an unknown controller.
+    """
+    from platoonopt.controllers.base import make_controller
+    from platoonopt.scenario import load_scenario
+
+    scenario_ref = _scenario_ref(scenario)
+    fingerprint = _scenario_fingerprint(scenario_ref)
+    base_overrides = {str(k): _jsonable(v) for k, v in (overrides or {}).items()}
+    load_scenario(scenario_ref, base_overrides)
+    seed_list = _seed_list(seeds)
+    checked_controllers: set[str] = set()
+    specs: list[RunSpec] = []
+    seen: set[str] = set()
+    for g in _grid_list(grid):
+        if "seed" in g:
+            raise ConfigError("seed", "not a grid key; use seeds (--seeds N)")
+        for point in expand_grid(g):
+            ctl = str(point.get(CONTROLLER_KEY, controller))
+            cparams = {str(k): _jsonable(v) for k, v in (controller_params or {}).items()}
+            params: dict[str, Any] = {}
+            for key, value in point.items():
+                if key == CONTROLLER_KEY:
+                    continue
+                if key.startswith(CONTROLLER_PARAM_PREFIX):
+                    cparams[key[len(CONTROLLER_PARAM_PREFIX) :]] = parse_literal(value)
+                else:
+                    params[key] = _jsonable(value)
+            merged = {**base_overrides, **params}
+            resolved = load_scenario(scenario_ref, merged).params.as_dict()
+            ckey = json.dumps([ctl, cparams], sort_keys=True)
+            if ckey not in checked_controllers:
+                try:
+                    make_controller(ctl, **cparams)
+                except TypeError as exc:
+                    raise ConfigError(CONTROLLER_KEY, f"{ctl}: bad controller parameters: {exc}") from None
+                checked_controllers.add(ckey)
+            typed = {}
+            for key in point:
+                if key == CONTROLLER_KEY:
+                    typed[key] = ctl
+                elif key.startswith(CONTROLLER_PARAM_PREFIX):
+                    typed[key] = cparams[key[len(CONTROLLER_PARAM_PREFIX) :]]
+                else:
+                    typed[key] = resolved[key]
+            for seed in seed_list:
+                rid = run_id(fingerprint, resolved, ctl, cparams, seed, baseline)
+                if rid in seen:
+                    continue
+                seen.add(rid)
+                specs.append(
+                    RunSpec(
+                        run_id=rid,
+                        scenario=scenario_ref,
+                        controller=ctl,
+                        seed=seed,
+                        overrides=tuple(sorted(merged.items())),
+                        controller_params=tuple(sorted(cparams.items())),
+                        baseline=bool(baseline),
+                        point=tuple(typed.items()),
+                    )
+                )
+    return tuple(specs)
+
+
+def run_id(
+    scenario_fingerprint: str,
+    resolved_params: Mapping[str, Any],
+    controller: str,
+    controller_params: Mapping[str, Any],
+    seed: int,
+    baseline: bool,
+) -> str:
+    """Stable 16-hex-digit id of one run: equal inputs (after validation and coercion) give equal ids."""
+    payload = json.dumps(
+        {
+            "scenario": scenario_fingerprint,
+            "params": {k: _jsonable(v) for k, v in resolved_params.items()},
+            "controller": controller,
+            "controller_params": {k: _jsonable(v) for k, v in controller_params.items()},
+            "seed": int(seed),
+            "baseline": bool(baseline),
+        },
+        sort_keys=True,
+    )
+    return hashlib.sha256(payload.encode()).hexdigest()[:16]
+
+
+def _scenario_ref(scenario: str | os.PathLike[str]) -> str:
+    """Shipped names stay names; anything that is a file becomes an absolute path."""
+    if not isinstance(scenario, str | os.PathLike):
+        kind = type(scenario).__name__
+        raise ConfigError("scenario", f"expected a shipped scenario name or a file path, got {kind}")
+    path = Path(scenario)
+    if isinstance(scenario, os.PathLike) or path.suffix or path.exists():
+        return str(path.resolve())
+    return str(scenario)
+
+
+def _scenario_fingerprint(scenario_ref: str) -> str:
+    """Name plus a hash of the scenario's definition file, so editing the file invalidates old runs."""
+    path = Path(scenario_ref)
+    if not path.is_file():
+        from platoonopt.resources import scenarios_dir
+
+        candidates = sorted(scenarios_dir().glob(f"{scenario_ref}.*")) + sorted(
+            scenarios_dir().glob(f"{scenario_ref}/*.toml")
+        )
+        path = candidates[0] if candidates else path
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16] if path.is_file() else "-"
+    return f"{scenario_ref}@{digest}"
+
+
+def _jsonable(value: Any) -> Any:
+    if hasattr(value, "item") and callable(value.item):  # numpy scalar
+        value = value.item()
+    if isinstance(value, bool | int | float | str) or value is None:
+        return value
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, Sequence):
+        return [_jsonable(v) for v in value]
+    return str(value)
+
+
+def parse_literal(value: Any) -> Any:
+    """A controller parameter from the command line: int, float, bool or the string itself."""
+    value = _jsonable(value)
+    if not isinstance(value, str):
+        return value
+    lowered = value.lower()
+    if lowered in ("true", "false"):
+        return lowered == "true"
+    for cast in (int, float):
+        try:
+            return cast(value)
+        except ValueError:
+            pass
+    return value
+
+
+# --- running --------------------------------------------------------------------------------------
+
+
+def sweep(
+    scenario: str | os.PathLike[str],
+    grid: Mapping[str, Sequence[Any]] | Sequence[Mapping[str, Sequence[Any]]] | None = None,
+    *,
+    seeds: int | Sequence[int] = 1,
+    controller: str = "none",
+    overrides: Mapping[str, Any] | None = None,
+    controller_params: Mapping[str, Any] | None = None,
+    baseline: bool = False,
+    workers: int | None = None,
+    dask: Any = None,
+    out: str | os.PathLike[str] | None = None,
+    retry_failed: bool = False,
+    progress: bool = False,
+) -> pd.DataFrame:
+    """Run every grid point for every seed and return one row per run.
+
+    Args:
+        scenario: shipped scenario name (``"single-junction"``, ``"i210"``) or scenario file path.
+        grid: key -> values (or a list of such grids); keys as for ``--set``, plus ``controller`` and
+            ``controller.<param>``.
+        seeds: number of seeds (0..N-1) or the seeds themselves.
+        controller: controller of the runs whose grid point does not name one.
+        overrides: parameters fixed for every run (``--set``).
+        controller_params: controller keyword arguments fixed for every run.
+        baseline: also run each simulation's uncoordinated twin (fills ΔF1/ΔF2).
+        workers: local processes running at once (default: CPU count); ignored with ``dask``.
+        dask: a ``distributed.Client`` or a scheduler address: run on that cluster instead.
+        out: folder to save runs in (``runs/<run_id>/``) and write ``results.parquet``/``.csv`` to;
+            runs already saved there are not recomputed. ``None``: nothing is written.
+        retry_failed: recompute runs recorded as failed (otherwise they are kept as failed).
+        progress: draw a progress bar on stderr.
+
+    Returns:
+        DataFrame with columns ``run_id, scenario, controller``, one per grid key, ``seed, status,
+        error`` and the run summary's metrics; rows in grid order, seeds innermost.
+    """
+    from platoonopt import sweep_backends, sweep_store
+
+    specs = plan_sweep(
+        scenario,
+        grid,
+        seeds=seeds,
+        controller=controller,
+        overrides=overrides,
+        controller_params=controller_params,
+        baseline=baseline,
+    )
+    if workers is not None and (int(workers) != workers or workers < 1):
+        raise ConfigError("workers", f"must be a positive integer, got {workers!r}")
+    store = sweep_store.SweepStore(Path(out)) if out is not None else None
+    records: dict[str, dict[str, Any]] = {}
+    with store.locked() if store is not None else _nullcontext():
+        if store is not None:
+            store.clean_partial()
+            records = store.load_records({s.run_id for s in specs})
+            if retry_failed:
+                records = {k: r for k, r in records.items() if r.get("status") == "ok"}
+        todo = [s for s in specs if s.run_id not in records]
+        bar = sweep_backends.Progress(len(specs), done=len(specs) - len(todo), enabled=progress)
+        try:
+            for spec, outcome in sweep_backends.execute(todo, workers=workers, dask=dask):
+                record = sweep_store.make_record(spec, outcome)
+                if store is not None:
+                    store.save_run(spec.run_id, record, outcome.result)
+                records[spec.run_id] = record
+                bar.update(record["status"] == "ok")
+        finally:
+            bar.close()
+        table = sweep_store.results_table(specs, records)
+        if store is not None:
+            store.write_table(table)
+    return table
+
+
+class _nullcontext:
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+class _CallableModule(types.ModuleType):
+    """Lets ``platoonopt.sweep(...)`` work after ``platoonopt.sweep`` (this module) has been imported."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> pd.DataFrame:
+        return sweep(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallableModule

@@ -1,0 +1,237 @@
+"""On-disk layout of a sweep folder, written so that an interrupted sweep leaves nothing half-done.
+
+::
+
+    OUT/
+      results.parquet, results.csv   the table (rewritten at the end of every sweep)
+      runs/<run_id>/run.json         spec, status, error and summary of one run
+      runs/<run_id>/...              the run's own files (RunResult.save: Parquet + summary.json)
+      .sweep.lock                    pid of the sweep writing to OUT
+
+A run folder is assembled under ``runs/.tmp-<run_id>-<pid>`` and renamed into place in one step,
+so ``runs/<run_id>/`` either exists complete or not at all. Leftover ``.tmp-*`` folders of a killed
+sweep are removed when the next sweep takes the lock.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import shutil
+import time
+import uuid
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from platoonopt.errors import ConfigError
+
+RUN_FILE = "run.json"
+#: Columns every results table has, before the grid columns and the metrics.
+ID_COLUMNS: tuple[str, ...] = ("run_id", "scenario", "controller")
+STATUS_COLUMNS: tuple[str, ...] = ("seed", "status", "error")
+TMP_PREFIX = ".tmp-"
+
+
+class SweepStore:
+    """The ``runs/`` folder and results table of one sweep output folder."""
+
+    def __init__(self, out: Path) -> None:
+        self.out = Path(out)
+        self.runs = self.out / "runs"
+
+    @contextlib.contextmanager
+    def locked(self) -> Iterator[None]:
+        """Hold ``.sweep.lock`` for the duration; a live sweep on the same folder is an error."""
+        if self.out.exists() and not self.out.is_dir():
+            raise ConfigError("--out", f"{self.out} exists and is not a folder")
+        self.runs.mkdir(parents=True, exist_ok=True)
+        lock = self.out / ".sweep.lock"
+        mine = f"{os.getpid()}\n"
+        for _ in range(2):
+            try:
+                fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                owner = _lock_owner(lock)
+                if owner is not None and _alive(owner):
+                    message = f"{self.out} is in use by another sweep (pid {owner})"
+                    raise ConfigError("--out", message) from None
+                lock.unlink(missing_ok=True)  # stale: its sweep was killed
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(mine)
+            break
+        else:
+            raise ConfigError("--out", f"could not lock {self.out}")
+        try:
+            yield
+        finally:
+            lock.unlink(missing_ok=True)
+
+    def clean_partial(self) -> None:
+        """Remove temporary folders and files a killed sweep left behind."""
+        for path in list(self.runs.iterdir()) + list(self.out.iterdir()):
+            if path.name.startswith(TMP_PREFIX):
+                if path.is_dir():
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    path.unlink(missing_ok=True)
+
+    def load_records(self, run_ids: Iterable[str] | None = None) -> dict[str, dict[str, Any]]:
+        """The saved records (``run.json``) of the given runs, or of every run in the folder."""
+        if run_ids is None:
+            names = [p.name for p in self.runs.iterdir() if not p.name.startswith(".")]
+        else:
+            names = list(run_ids)
+        records: dict[str, dict[str, Any]] = {}
+        for name in names:
+            path = self.runs / name / RUN_FILE
+            try:
+                records[name] = json.loads(path.read_text())
+            except (FileNotFoundError, NotADirectoryError):
+                continue
+            except json.JSONDecodeError:
+                # Written by rename, so a truncated file means the folder was edited by hand.
+                continue
+        return records
+
+    def save_run(self, run_id: str, record: dict[str, Any], result: Any | None) -> Path:
+        """Write one run folder atomically; replaces a previous record of the same run."""
+        final = self.runs / run_id
+        tmp = self.runs / f"{TMP_PREFIX}{run_id}-{os.getpid()}-{uuid.uuid4().hex[:8]}"
+        tmp.mkdir()
+        try:
+            if result is not None:
+                result.save(tmp)
+            (tmp / RUN_FILE).write_text(json.dumps(record, indent=1, sort_keys=True, default=str))
+            if final.exists():
+                trash = self.runs / f"{TMP_PREFIX}old-{run_id}-{uuid.uuid4().hex[:8]}"
+                final.rename(trash)
+                tmp.rename(final)
+                shutil.rmtree(trash, ignore_errors=True)
+            else:
+                tmp.rename(final)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
+        return final
+
+    def write_table(self, table: pd.DataFrame) -> None:
+        """Write ``results.parquet`` and ``results.csv`` atomically."""
+        write_table_atomic(table, self.out / "results.parquet")
+        write_table_atomic(table, self.out / "results.csv")
+
+
+def write_table_atomic(table: pd.DataFrame, path: Path) -> None:
+    """Write a table as Parquet or CSV (by suffix) under a temporary name, then rename it."""
+    path = Path(path)
+    tmp = path.with_name(f"{TMP_PREFIX}{path.name}-{os.getpid()}-{uuid.uuid4().hex[:8]}")
+    try:
+        if path.suffix == ".parquet":
+            table.to_parquet(tmp, index=False)
+        else:
+            table.to_csv(tmp, index=False)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def make_record(spec: Any, outcome: Any) -> dict[str, Any]:
+    """The ``run.json`` content of a finished run: its spec, status, error and summary."""
+    summary = {}
+    if outcome.result is not None:
+        summary = {k: _plain(v) for k, v in dict(outcome.result.summary).items()}
+    return {
+        "run_id": spec.run_id,
+        "scenario": spec.scenario,
+        "controller": spec.controller,
+        "seed": spec.seed,
+        "point": dict(spec.point),
+        "overrides": dict(spec.overrides),
+        "controller_params": dict(spec.controller_params),
+        "baseline": spec.baseline,
+        "status": "ok" if outcome.error is None else "failed",
+        "error": outcome.error,
+        "summary": summary,
+        "process_wall_time_s": outcome.process_wall_time_s,
+        "finished_at": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+
+
+def _plain(value: Any) -> Any:
+    if hasattr(value, "item") and callable(value.item):
+        value = value.item()
+    return value
+
+
+def _lock_owner(lock: Path) -> int | None:
+    try:
+        return int(lock.read_text().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def _alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def results_table(specs: Sequence[Any], records: Mapping[str, Mapping[str, Any]]) -> pd.DataFrame:
+    """One row per spec (in order): ids, grid columns, seed, status, error, then the metrics."""
+    grid_keys: list[str] = []
+    for spec in specs:
+        for key, _ in spec.point:
+            if key not in grid_keys and key not in ID_COLUMNS:
+                grid_keys.append(key)
+    metric_keys: list[str] = []
+    rows = []
+    for spec in specs:
+        record = records.get(spec.run_id, {"status": "missing", "error": None, "summary": {}})
+        summary = {k: v for k, v in (record.get("summary") or {}).items() if _is_scalar(v)}
+        for key in summary:
+            if key not in metric_keys:
+                metric_keys.append(key)
+        row: dict[str, Any] = {"run_id": spec.run_id, "scenario": spec.scenario}
+        row["controller"] = spec.controller
+        row.update(dict(spec.point))
+        row.update(seed=spec.seed, status=record.get("status"), error=record.get("error"))
+        row.update({k: v for k, v in summary.items() if k not in row})
+        rows.append(row)
+    columns = [*ID_COLUMNS, *grid_keys, *STATUS_COLUMNS]
+    columns += [k for k in metric_keys if k not in columns]
+    table = pd.DataFrame(rows, columns=columns)
+    return table.astype({"seed": "int64", "status": "string", "error": "string"})
+
+
+def _is_scalar(value: Any) -> bool:
+    return value is None or isinstance(value, bool | int | float | str)
+
+
+def read_results(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """A results table from ``results.parquet``, ``results.csv`` or a sweep folder holding them."""
+    p = Path(path)
+    if p.is_dir():
+        for name in ("results.parquet", "results.csv"):
+            if (p / name).is_file():
+                p = p / name
+                break
+        else:
+            raise ConfigError("RESULTS", f"{path}: no results.parquet or results.csv in this folder")
+    if not p.is_file():
+        raise ConfigError("RESULTS", f"{path}: no such file")
+    if p.suffix == ".parquet":
+        return pd.read_parquet(p)
+    if p.suffix == ".csv":
+        return pd.read_csv(p)
+    raise ConfigError("RESULTS", f"{path}: expected a .parquet or .csv file or a sweep folder")
