@@ -1,0 +1,207 @@
+"""Traffic demand: O-D tables and flows turned into seeded, explicit SUMO vehicles.
+
+Every O-D flow (veh/h, possibly changing hour by hour) is split into controlled trucks
+(``cav_ratio`` of it) and background passenger cars (``background_ratio``). Departures of each
+(flow, class) stream are a Poisson process: exponential inter-departure times drawn from a
+``numpy.random.Generator`` seeded by ``(seed, stream index, class)``, so changing one share leaves the
+other class's departures untouched, and the same seed always writes a byte-identical routes file.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from platoonopt.errors import ConfigError
+from platoonopt.params import RunParams
+
+CAV_TYPE_ID = "cav"
+CACC_TYPE_ID = "cav_cacc"
+BACKGROUND_TYPE_ID = "bg"
+#: Truck length (m): a tractor with a 53 ft semi-trailer.
+TRUCK_LENGTH_M = 16.5
+
+
+@dataclass(frozen=True)
+class ODTable:
+    """Hourly O-D flows: ``flows_vph[(origin, destination)]`` is one flow per time slot (veh/h)."""
+
+    flows_vph: Mapping[tuple[str, str], tuple[float, ...]]
+    slot_s: float = 3600.0
+
+    @property
+    def span_s(self) -> float:
+        n = max((len(v) for v in self.flows_vph.values()), default=0)
+        return n * self.slot_s
+
+
+@dataclass(frozen=True)
+class Flow:
+    """One stream of vehicles along ``route`` (edge ids); ``vph[k]`` holds in slot ``k`` of ``slot_s``.
+
+    ``label`` names the stream (``"1-7"`` for an O-D pair) in route ids.
+    """
+
+    label: str
+    route: tuple[str, ...]
+    vph: tuple[float, ...]
+    slot_s: float = math.inf
+
+
+@dataclass(frozen=True)
+class Departure:
+    vehicle_id: str
+    type_id: str
+    route_id: str
+    depart_s: float
+
+
+def read_od_table(path: Path) -> ODTable:
+    """Read a long-format O-D table (``hour,origin,destination,flow_vph``; hours numbered from 1)."""
+    where = str(path)
+    try:
+        with open(path, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    except OSError as exc:
+        raise ConfigError(where, f"cannot read O-D table: {exc.strerror}") from None
+    need = {"hour", "origin", "destination", "flow_vph"}
+    if not rows or not need <= set(rows[0]):
+        raise ConfigError(where, f"O-D table needs the columns {', '.join(sorted(need))}")
+    table: dict[tuple[str, str], dict[int, float]] = {}
+    hours: set[int] = set()
+    for n, row in enumerate(rows, start=2):
+        try:
+            hour = int(row["hour"])
+            flow = float(row["flow_vph"])
+        except (TypeError, ValueError):
+            raise ConfigError(f"{where}:{n}", "hour must be an integer and flow_vph a number") from None
+        if hour < 1 or not math.isfinite(flow) or flow < 0:
+            raise ConfigError(f"{where}:{n}", "hour must be >= 1 and flow_vph a finite number >= 0")
+        key = (row["origin"].strip(), row["destination"].strip())
+        if hour in table.setdefault(key, {}):
+            raise ConfigError(f"{where}:{n}", f"duplicate entry for hour {hour}, {key[0]} -> {key[1]}")
+        table[key][hour] = flow
+        hours.add(hour)
+    n_slots = max(hours)
+    flows = {k: tuple(v.get(h, 0.0) for h in range(1, n_slots + 1)) for k, v in sorted(table.items())}
+    return ODTable(flows_vph=flows)
+
+
+def od_flows(table: ODTable, routes: Mapping[tuple[str, str], tuple[str, ...]]) -> tuple[Flow, ...]:
+    """One :class:`Flow` per O-D pair that has a route in ``routes``; other pairs are left out."""
+    return tuple(
+        Flow(f"{o}-{d}", routes[(o, d)], vph, table.slot_s)
+        for (o, d), vph in table.flows_vph.items()
+        if (o, d) in routes
+    )
+
+
+def _arrivals(rng: np.random.Generator, rate_per_s: float, t0: float, t1: float) -> np.ndarray:
+    """Poisson arrival times in ``[t0, t1)`` (exponential gaps; memoryless, so slots chain exactly)."""
+    if rate_per_s <= 0 or t1 <= t0:
+        return np.empty(0)
+    out = []
+    t = t0
+    while True:
+        n = int(rate_per_s * (t1 - t) + 4 * math.sqrt(rate_per_s * (t1 - t)) + 16)
+        times = t + np.cumsum(rng.exponential(1.0 / rate_per_s, n))
+        inside = times[times < t1]
+        out.append(inside)
+        if len(inside) < n:
+            return np.concatenate(out)
+        t = float(times[-1])
+
+
+def generate_departures(
+    flows: Sequence[Flow], params: RunParams, seed: int
+) -> tuple[tuple[Departure, ...], dict[str, tuple[str, ...]]]:
+    """Seeded departures of every flow inside ``[0, params.duration_s)`` and the routes they use.
+
+    Returns the departures sorted by time (ties by class, then stream) with ids ``cav<n>``/``bg<n>``
+    numbered in that order, and the route id -> edges mapping.
+    """
+    if seed < 0:
+        raise ConfigError("seed", f"must be a non-negative integer, got {seed}")
+    end = params.duration_s
+    routes: dict[str, tuple[str, ...]] = {}
+    raw: list[tuple[float, int, int, str]] = []
+    classes = ((0, CAV_TYPE_ID, params.cav_ratio), (1, BACKGROUND_TYPE_ID, params.background_ratio))
+    for index, flow in enumerate(flows):
+        route_id = f"r_{flow.label}"
+        routes[route_id] = flow.route
+        for cls, _type_id, share in classes:
+            rng = np.random.default_rng(np.random.SeedSequence([seed, index, cls]))
+            for k, vph in enumerate(flow.vph):
+                t0 = k * flow.slot_s if math.isfinite(flow.slot_s) else 0.0
+                t1 = min((k + 1) * flow.slot_s, end) if math.isfinite(flow.slot_s) else end
+                if t0 >= end:
+                    break
+                for t in _arrivals(rng, vph * share / 3600.0, t0, t1):
+                    raw.append((round(float(t), 2), cls, index, route_id))
+    raw.sort()
+    counters = [0, 0]
+    departures = []
+    for t, cls, _index, route_id in raw:
+        type_id = classes[cls][1]
+        departures.append(Departure(f"{type_id}{counters[cls]}", type_id, route_id, t))
+        counters[cls] += 1
+    return tuple(departures), routes
+
+
+def vtypes_xml(params: RunParams, speed_limit_mps: float) -> list[str]:
+    """The truck, CACC-follower and background car vTypes.
+
+    Trucks: ``speedFactor = v0 / speed limit`` with no deviation and ``sigma = 0``, so an undisturbed
+    truck cruises at exactly V0; ``maxSpeed = v_cap_mps`` so no command can exceed V̂f; no lane changes
+    for speed gain (a catching-up follower stays behind the leader it targets). The CACC follower type
+    differs only in its car-following model, with a time gap ``tau = r2_m / v0_mps`` (SUMO's CACC keeps
+    a gap of ``tau * v``). Background cars keep SUMO's passenger defaults (``speedDev`` 0.1, seeded).
+    """
+    factor = params.v0_mps / speed_limit_mps
+    truck = (
+        f'vClass="truck" length="{TRUCK_LENGTH_M}" '
+        f'accel="{params.accel_mps2!r}" decel="{params.decel_mps2!r}" '
+        f'maxSpeed="{params.v_cap_mps!r}" speedFactor="{factor!r}" speedDev="0" sigma="0" '
+        f'emissionClass={quoteattr(params.cav_emission_class)} lcSpeedGain="0" guiShape="truck/semitrailer"'
+    )
+    tau_s = params.r2_m / params.v0_mps
+    return [
+        f'    <vType id="{CAV_TYPE_ID}" {truck} carFollowModel="Krauss"/>',
+        f'    <vType id="{CACC_TYPE_ID}" {truck} carFollowModel="CACC" tau="{tau_s!r}"/>',
+        f'    <vType id="{BACKGROUND_TYPE_ID}" vClass="passenger" '
+        f"emissionClass={quoteattr(params.background_emission_class)}/>",
+    ]
+
+
+def routes_xml(
+    departures: Sequence[Departure],
+    routes: Mapping[str, tuple[str, ...]],
+    params: RunParams,
+    speed_limit_mps: float,
+) -> str:
+    """The routes file: vTypes, named routes and one ``<vehicle>`` per departure.
+
+    Trucks enter on the rightmost lane at their desired speed (insertion waits for room rather than
+    inserting slower); background cars on the best lane at the highest safe speed.
+    """
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<routes>", *vtypes_xml(params, speed_limit_mps)]
+    for route_id, edges in routes.items():
+        lines.append(f"    <route id={quoteattr(route_id)} edges={quoteattr(' '.join(edges))}/>")
+    for d in departures:
+        how = (
+            'departLane="first" departSpeed="desired"'
+            if d.type_id == CAV_TYPE_ID
+            else 'departLane="best" departSpeed="max"'
+        )
+        lines.append(
+            f'    <vehicle id="{d.vehicle_id}" type="{d.type_id}" route={quoteattr(d.route_id)} '
+            f'depart="{d.depart_s:.2f}" {how}/>'
+        )
+    lines.append("</routes>")
+    return "\n".join(lines) + "\n"

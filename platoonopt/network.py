@@ -1,0 +1,515 @@
+"""Road networks: generated highway corridors, netconvert with a content cache, and junction layouts.
+
+A *corridor* is a straight eastbound mainline with a sequence of coordinated junctions; each has an
+optional off-ramp (diverging first) and an on-ramp that joins as an acceleration lane. It is written
+as plain XML (nodes, edges, explicit lane connections) and compiled by the ``eclipse-sumo`` wheel's
+``netconvert``; compiled networks are cached under ``$PLATOONOPT_CACHE/nets/<sha256>/`` (default
+``~/.cache/platoonopt``) keyed by the plain XML, the options and the SUMO version.
+
+For any compiled network (generated or the user's own ``.net.xml``) :func:`resolve_junction` places
+the D1 detectors by walking upstream from each approach edge's end across as many edges as needed and
+lays out the coordination and cruising zones (:mod:`platoonopt.layout`). Where the road branches, the
+walk follows the unique neighbour, else the one with most lanes, else the straight-ahead connection,
+else the smallest edge id. Distances include the internal (junction-crossing) lanes between edges.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.metadata
+import os
+import shutil
+import subprocess
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+from xml.sax.saxutils import quoteattr
+
+from platoonopt.errors import ConfigError
+from platoonopt.layout import Branch, JunctionLayout, ZoneSegment
+
+#: netconvert options used for every generated corridor (part of the cache key).
+NETCONVERT_OPTIONS: tuple[str, ...] = ("--no-turnarounds", "true", "--offset.disable-normalization", "true")
+_MAIN_PRIORITY = 3
+_RAMP_PRIORITY = 1
+_RAMP_OFFSET_M = 60.0
+_LANE_WIDTH_M = 3.2  # netconvert's default lane width
+
+
+@dataclass(frozen=True)
+class CorridorJunction:
+    """One coordinated junction of a generated corridor, in driving order.
+
+    ``upstream_m`` are the mainline edges from the previous junction's acceleration-lane end (or the
+    corridor start) to this junction's diverge (or, without an off-ramp, its merge). ``main_lanes`` is
+    the mainline lane count after the diverge (``None``: unchanged). The off-ramp takes the rightmost
+    ``off_ramp_lanes`` lanes; ``weave_m`` is the mainline between diverge and merge. The on-ramp is the
+    chain of edges ``on_ramp_m`` and joins as ``on_ramp_lanes`` acceleration lanes ``acceleration_lane_m``
+    long. ``node`` is the junction's node number in the O-D table.
+    """
+
+    junction_id: str
+    node: int
+    upstream_m: tuple[float, ...]
+    on_ramp_m: tuple[float, ...]
+    main_lanes: int | None = None
+    off_ramp_m: float = 0.0
+    off_ramp_lanes: int = 1
+    weave_m: float = 300.0
+    on_ramp_lanes: int = 1
+    acceleration_lane_m: float = 250.0
+
+    @property
+    def has_off_ramp(self) -> bool:
+        return self.off_ramp_m > 0
+
+    def edge_ids(self) -> dict[str, Any]:
+        """Edge ids this junction contributes: ``up`` (list), ``weave``, ``off``, ``on`` (list), ``acc``."""
+        j = self.junction_id
+        return {
+            "up": [f"{j}_up{i}" for i in range(len(self.upstream_m))],
+            "weave": f"{j}_weave" if self.has_off_ramp else None,
+            "off": f"{j}_off" if self.has_off_ramp else None,
+            "on": [f"{j}_on{i}" for i in range(len(self.on_ramp_m))],
+            "acc": f"{j}_acc",
+        }
+
+    def main_edge(self) -> str:
+        ids = self.edge_ids()
+        return ids["weave"] or ids["up"][-1]
+
+
+@dataclass(frozen=True)
+class Corridor:
+    """A generated highway corridor: ``start_lanes`` mainline lanes from ``start_node`` eastwards.
+
+    After the last junction the mainline runs ``exit_m`` metres, or ``d2_m + exit_beyond_d2_m`` past
+    the last merge when ``exit_beyond_d2_m`` is set (so the network follows the cruising distance).
+    Every edge has the same speed limit, so one vType ``speedFactor`` gives trucks their cruise speed.
+    """
+
+    junctions: tuple[CorridorJunction, ...]
+    speed_limit_mps: float = 29.06
+    start_lanes: int = 4
+    start_node: int = 1
+    exit_m: float | None = 1000.0
+    exit_beyond_d2_m: float | None = None
+
+    def exit_length_m(self, d2_m: float) -> float:
+        if self.exit_beyond_d2_m is not None:
+            return max(d2_m + self.exit_beyond_d2_m - self.junctions[-1].acceleration_lane_m, 1.0)
+        return float(self.exit_m or 1.0)
+
+    def validate(self, where: str) -> None:
+        """Raise :class:`ConfigError` (field prefixed by ``where``) for an impossible lane layout."""
+        if not self.junctions:
+            raise ConfigError(f"{where}junctions", "a corridor needs at least one junction")
+        lanes = self.start_lanes
+        seen: set[str] = set()
+        for k, j in enumerate(self.junctions):
+            key = f"{where}junctions[{k}]"
+            if j.junction_id in seen:
+                raise ConfigError(f"{key}.id", f"duplicate junction id {j.junction_id!r}")
+            seen.add(j.junction_id)
+            main = j.main_lanes if j.main_lanes is not None else lanes
+            if j.has_off_ramp:
+                if not main <= lanes <= main + j.off_ramp_lanes:
+                    raise ConfigError(
+                        f"{key}.main_lanes",
+                        f"{main} after a diverge from {lanes}: allowed {lanes - j.off_ramp_lanes}..{lanes}",
+                    )
+            elif main != lanes:
+                raise ConfigError(f"{key}.main_lanes", "the lane count can only drop at an off-ramp")
+            lanes = main
+
+    def main_lanes_before(self, index: int) -> int:
+        lanes = self.start_lanes
+        for j in self.junctions[:index]:
+            lanes = j.main_lanes if j.main_lanes is not None else lanes
+        return lanes
+
+
+@dataclass(frozen=True)
+class JunctionSpec:
+    """A coordinated junction named by its edges: mainline approach, ramp approach, first edge after."""
+
+    junction_id: str
+    main_edge: str
+    ramp_edge: str
+    merge_edge: str
+
+
+@dataclass(frozen=True)
+class DetectorPlacement:
+    """One induction loop: ``detector_id`` on ``lane_id`` at ``pos_m``."""
+
+    detector_id: str
+    lane_id: str
+    pos_m: float
+
+
+@dataclass(frozen=True)
+class PlainNetwork:
+    """Plain-XML sources of a network: the inputs of netconvert."""
+
+    nodes_xml: str
+    edges_xml: str
+    connections_xml: str
+
+
+def corridor_junction_specs(corridor: Corridor) -> tuple[JunctionSpec, ...]:
+    return tuple(
+        JunctionSpec(j.junction_id, j.main_edge(), j.edge_ids()["on"][-1], j.edge_ids()["acc"])
+        for j in corridor.junctions
+    )
+
+
+def corridor_endpoints(corridor: Corridor) -> tuple[str, str]:
+    """First mainline edge and last (exit) edge of the corridor."""
+    return corridor.junctions[0].edge_ids()["up"][0], "exit"
+
+
+def corridor_plain_xml(corridor: Corridor, d2_m: float) -> PlainNetwork:
+    """Nodes, edges and lane connections of ``corridor`` (x eastwards, mainline along y = 0)."""
+    nodes: list[str] = ['    <node id="start" x="0.00" y="0.00"/>']
+    edges: list[str] = []
+    cons: list[str] = []
+    speed = f"{corridor.speed_limit_mps:.4f}"
+    x = 0.0
+    prev_node = "start"
+    lanes = corridor.start_lanes
+    prev_out: tuple[str, int] | None = None  # (edge id, first through lane) of the previous acceleration edge
+
+    def edge(eid: str, frm: str, to: str, n: int, length: float, prio: int, shape: str = "") -> None:
+        shape_attr = f' shape="{shape}"' if shape else ""
+        edges.append(
+            f'    <edge id="{eid}" from="{frm}" to="{to}" numLanes="{n}" speed="{speed}" '
+            f'length="{length:.2f}" priority="{prio}"{shape_attr}/>'
+        )
+
+    def connect(frm: str, to: str, pairs: list[tuple[int, int]]) -> None:
+        cons.extend(f'    <connection from="{frm}" to="{to}" fromLane="{a}" toLane="{b}"/>' for a, b in pairs)
+
+    def straight(frm: str, to: str, n: int, shift: int = 0) -> None:
+        connect(frm, to, [(i + shift, i) for i in range(n)])
+
+    for j in corridor.junctions:
+        ids = j.edge_ids()
+        main = j.main_lanes if j.main_lanes is not None else lanes
+        # mainline upstream edges
+        for i, (eid, length) in enumerate(zip(ids["up"], j.upstream_m, strict=True)):
+            x += length
+            node = f"{j.junction_id}_u{i}"
+            nodes.append(f'    <node id="{node}" x="{x:.2f}" y="0.00"/>')
+            edge(eid, prev_node, node, lanes, length, _MAIN_PRIORITY)
+            if prev_out is not None:
+                straight(prev_out[0], eid, lanes, prev_out[1])
+            prev_out, prev_node = (eid, 0), node
+        if j.has_off_ramp:
+            div = prev_node
+            x += j.weave_m
+            merge = f"{j.junction_id}_merge"
+            nodes.append(f'    <node id="{merge}" x="{x:.2f}" y="0.00"/>')
+            edge(ids["weave"], div, merge, main, j.weave_m, _MAIN_PRIORITY)
+            straight(prev_out[0], ids["weave"], main, lanes - main)
+            off_end = f"{j.junction_id}_offend"
+            # the off-ramp leaves parallel to the mainline, lined up with the lanes it takes
+            xd, yd = x - j.weave_m, -(lanes - j.off_ramp_lanes) * _LANE_WIDTH_M
+            ox, oy = xd + 0.95 * j.off_ramp_m, yd - _RAMP_OFFSET_M
+            nodes.append(f'    <node id="{off_end}" x="{ox:.2f}" y="{oy:.2f}"/>')
+            shape = f"{xd:.2f},{yd:.2f} {xd + 100:.2f},{yd - 2:.2f} {ox:.2f},{oy:.2f}"
+            edge(ids["off"], div, off_end, j.off_ramp_lanes, j.off_ramp_m, _RAMP_PRIORITY, shape)
+            connect(prev_out[0], ids["off"], [(i, i) for i in range(j.off_ramp_lanes)])
+            prev_out, prev_node = (ids["weave"], 0), merge
+        else:
+            merge = prev_node
+        # on-ramp chain: a straight line towards the mainline; the last edge ends parallel to it,
+        # lined up with the acceleration lane
+        y_acc = -main * _LANE_WIDTH_M
+        total = sum(j.on_ramp_m)
+        x0, y0 = x - 0.97 * total, y_acc - _RAMP_OFFSET_M
+        x1, y1 = x - 100.0, y_acc - 2.0
+        ramp_prev = f"{j.junction_id}_on_start"
+        nodes.append(f'    <node id="{ramp_prev}" x="{x0:.2f}" y="{y0:.2f}"/>')
+        done = 0.0
+        px, py = x0, y0
+        for i, (eid, length) in enumerate(zip(ids["on"], j.on_ramp_m, strict=True)):
+            shape = ""
+            if i == len(ids["on"]) - 1:
+                to = merge
+                shape = f"{px:.2f},{py:.2f} {x1:.2f},{y1:.2f} {x:.2f},{y_acc:.2f}"
+            else:
+                done += length
+                frac = done / total
+                px, py = x0 + frac * (x1 - x0), y0 + frac * (y1 - y0)
+                to = f"{j.junction_id}_on{i}_end"
+                nodes.append(f'    <node id="{to}" x="{px:.2f}" y="{py:.2f}"/>')
+            edge(eid, ramp_prev, to, j.on_ramp_lanes, length, _RAMP_PRIORITY, shape)
+            if i > 0:
+                straight(ids["on"][i - 1], eid, j.on_ramp_lanes)
+            ramp_prev = to
+        # acceleration lane(s): the ramp lanes are the rightmost lanes of the acceleration edge
+        x += j.acceleration_lane_m
+        acc_end = f"{j.junction_id}_accend"
+        nodes.append(f'    <node id="{acc_end}" x="{x:.2f}" y="0.00"/>')
+        r = j.on_ramp_lanes
+        edge(ids["acc"], merge, acc_end, main + r, j.acceleration_lane_m, _MAIN_PRIORITY)
+        connect(prev_out[0], ids["acc"], [(i, i + r) for i in range(main)])
+        connect(ids["on"][-1], ids["acc"], [(i, i) for i in range(r)])
+        prev_out, prev_node, lanes = (ids["acc"], r), acc_end, main
+
+    length = corridor.exit_length_m(d2_m)
+    x += length
+    nodes.append(f'    <node id="end" x="{x:.2f}" y="0.00"/>')
+    edge("exit", prev_node, "end", lanes, length, _MAIN_PRIORITY)
+    straight(prev_out[0], "exit", lanes, prev_out[1])
+
+    def doc(root: str, body: list[str]) -> str:
+        return f'<?xml version="1.0" encoding="UTF-8"?>\n<{root}>\n' + "\n".join(body) + f"\n</{root}>\n"
+
+    return PlainNetwork(doc("nodes", nodes), doc("edges", edges), doc("connections", cons))
+
+
+def cache_root() -> Path:
+    """Folder holding compiled networks: ``$PLATOONOPT_CACHE/nets`` or ``~/.cache/platoonopt/nets``."""
+    base = os.environ.get("PLATOONOPT_CACHE")
+    return (Path(base) if base else Path.home() / ".cache" / "platoonopt") / "nets"
+
+
+def compile_network(plain: PlainNetwork) -> Path:
+    """The ``.net.xml`` compiled from ``plain`` by netconvert, reused from the cache when present.
+
+    The cache entry is built in a temporary folder and renamed into place, so a crash or a concurrent
+    build never leaves a half-written network behind.
+    """
+    from platoonopt.sumo.binaries import sumo_binary, sumo_env
+
+    version = importlib.metadata.version("eclipse-sumo")
+    key = "\0".join([version, *NETCONVERT_OPTIONS, plain.nodes_xml, plain.edges_xml, plain.connections_xml])
+    sha = hashlib.sha256(key.encode()).hexdigest()
+    root = cache_root()
+    target = root / sha
+    net = target / "net.net.xml"
+    if net.is_file():
+        return net
+    root.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{sha[:12]}-", dir=root))
+    try:
+        (tmp / "plain.nod.xml").write_text(plain.nodes_xml)
+        (tmp / "plain.edg.xml").write_text(plain.edges_xml)
+        (tmp / "plain.con.xml").write_text(plain.connections_xml)
+        cmd = [
+            str(sumo_binary("netconvert")),
+            "--node-files", "plain.nod.xml",
+            "--edge-files", "plain.edg.xml",
+            "--connection-files", "plain.con.xml",
+            *NETCONVERT_OPTIONS,
+            "--output-file", "net.net.xml",
+        ]  # fmt: skip
+        proc = subprocess.run(cmd, cwd=tmp, env=sumo_env(), capture_output=True, text=True)
+        if proc.returncode != 0 or not (tmp / "net.net.xml").is_file():
+            lines = [ln for ln in (proc.stderr + proc.stdout).splitlines() if "rror" in ln] or ["no output"]
+            raise ConfigError("network", f"netconvert failed: {lines[0].strip()}")
+        try:
+            os.rename(tmp, target)
+        except OSError:  # built concurrently by someone else: theirs is identical
+            if not net.is_file():
+                raise
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)
+    return net
+
+
+def read_network(net_file: Path) -> Any:
+    """The network as a ``sumolib`` object, internal lanes included."""
+    import sumolib
+
+    return sumolib.net.readNet(str(net_file), withInternal=True)
+
+
+def _link_length_m(net: Any, from_edge: Any, to_edge: Any) -> float:
+    """Length of the internal lane(s) crossing the node from ``from_edge`` to ``to_edge``.
+
+    Uses the connection from the highest-numbered (leftmost) lane; 0 in a network without internal lanes.
+    """
+    conns = sorted(from_edge.getConnections(to_edge), key=lambda c: c.getFromLane().getIndex())
+    via = conns[-1].getViaLaneID() if conns else ""
+    total = 0.0
+    seen: set[str] = set()
+    while via and via not in seen:
+        seen.add(via)
+        lane = net.getLane(via)
+        total += lane.getLength()
+        nxt = [c.getViaLaneID() for c in lane.getOutgoing() if c.getViaLaneID()]
+        via = nxt[0] if nxt else ""
+    return total
+
+
+def _pick(edges: list[Any], current: Any, upstream: bool) -> Any:
+    """The edge to follow from ``current`` among ``edges`` (see the module docstring for the rule)."""
+    if len(edges) == 1:
+        return edges[0]
+    most = max(e.getLaneNumber() for e in edges)
+    best = [e for e in edges if e.getLaneNumber() == most]
+    if len(best) > 1:
+        straight = []
+        for e in best:
+            conns = current.getIncoming()[e] if upstream else current.getOutgoing()[e]
+            if any(c.getDirection() == "s" for c in conns):
+                straight.append(e)
+        best = straight if len(straight) == 1 else best
+    return min(best, key=lambda e: e.getID())
+
+
+def _real_edges(mapping: Mapping[Any, Any]) -> list[Any]:
+    return [e for e in mapping if e.getFunction() != "internal"]
+
+
+def _edge(net: Any, edge_id: str, field: str, what: str) -> Any:
+    if not net.hasEdge(edge_id) or net.getEdge(edge_id).getFunction() == "internal":
+        raise ConfigError(field, f"no {what} edge {edge_id!r} in the network")
+    return net.getEdge(edge_id)
+
+
+def coordination_zone(net: Any, approach_id: str, d1_m: float, field: str) -> tuple[ZoneSegment, ...]:
+    """Segments from D1 upstream of the end of ``approach_id`` to that end, walking back across edges.
+
+    ``offset_m`` of each segment is the distance from its ``start_m`` to the junction (the approach
+    edge's end), internal lanes included. Raises :class:`ConfigError` when the road upstream is shorter
+    than ``d1_m`` or loops.
+    """
+    edge = _edge(net, approach_id, field, "approach")
+    remaining = d1_m
+    to_junction = 0.0  # distance from the end of ``edge`` to the junction
+    segments: list[ZoneSegment] = []
+    seen = {edge.getID()}
+    while True:
+        length = edge.getLength()
+        if length >= remaining:
+            start = round(length - remaining, 3)
+            segments.append(ZoneSegment(edge.getID(), start, length, to_junction + length - start))
+            break
+        segments.append(ZoneSegment(edge.getID(), 0.0, length, to_junction + length))
+        preds = _real_edges(edge.getIncoming())
+        if not preds:
+            total = to_junction + length
+            raise ConfigError(
+                field,
+                f"the approach to the junction is only {total:.1f} m long from edge {edge.getID()!r}, "
+                f"shorter than d1_m = {d1_m:g}",
+            )
+        prev = _pick(preds, edge, upstream=True)
+        link = _link_length_m(net, prev, edge)
+        remaining -= length + link
+        to_junction += length + link
+        if prev.getID() in seen:
+            raise ConfigError(field, f"the road upstream of {approach_id!r} loops within d1_m = {d1_m:g}")
+        seen.add(prev.getID())
+        edge = prev
+        if remaining <= 0:  # the detector falls inside the internal lane: put it at the next edge's start
+            first = segments[-1]
+            segments[-1] = ZoneSegment(first.edge_id, 0.0, first.end_m, first.offset_m)
+            break
+    return tuple(reversed(segments))
+
+
+def downstream_edges(net: Any, junction_approach: str, merge_id: str) -> dict[str, float]:
+    """Every mainline edge from ``merge_id`` on, mapped to its start's distance from the junction."""
+    approach = net.getEdge(junction_approach)
+    edge = net.getEdge(merge_id)
+    dist = _link_length_m(net, approach, edge)
+    out: dict[str, float] = {}
+    while edge.getID() not in out:
+        out[edge.getID()] = dist
+        succ = _real_edges(edge.getOutgoing())
+        if not succ:
+            break
+        nxt = _pick(succ, edge, upstream=False)
+        dist += edge.getLength() + _link_length_m(net, edge, nxt)
+        edge = nxt
+    return out
+
+
+def cruise_zone(net: Any, downstream_m: Mapping[str, float], d2_m: float) -> tuple[ZoneSegment, ...]:
+    """Segments covering D2 after the junction along the mainline, cut where the network ends."""
+    segments: list[ZoneSegment] = []
+    for edge_id, start_dist in downstream_m.items():
+        if start_dist >= d2_m:
+            break
+        length = net.getEdge(edge_id).getLength()
+        segments.append(ZoneSegment(edge_id, 0.0, min(length, d2_m - start_dist), start_dist))
+    return tuple(segments)
+
+
+def resolve_junction(
+    net: Any, spec: JunctionSpec, d1_m: float, d2_m: float, threshold_s: float, where: str = ""
+) -> tuple[JunctionLayout, tuple[DetectorPlacement, ...]]:
+    """Detectors and zones of one junction in ``net``; ``where`` prefixes error fields (file, entry)."""
+    main = _edge(net, spec.main_edge, f"{where}main_edge", "mainline approach")
+    ramp = _edge(net, spec.ramp_edge, f"{where}ramp_edge", "ramp approach")
+    merge = _edge(net, spec.merge_edge, f"{where}merge_edge", "merge")
+    if main.getID() == ramp.getID():
+        raise ConfigError(f"{where}ramp_edge", "must differ from main_edge")
+    for edge, key in ((main, "main_edge"), (ramp, "ramp_edge")):
+        if merge not in edge.getOutgoing():
+            raise ConfigError(f"{where}{key}", f"edge {edge.getID()!r} does not lead into {merge.getID()!r}")
+    zones: dict[Branch, tuple[ZoneSegment, ...]] = {}
+    detectors: dict[Branch, tuple[str, ...]] = {}
+    placements: list[DetectorPlacement] = []
+    for branch, edge, key in (("main", main, "main_edge"), ("ramp", ramp, "ramp_edge")):
+        zone = coordination_zone(net, edge.getID(), d1_m, f"{where}{key}")
+        first = net.getEdge(zone[0].edge_id)
+        ids = []
+        for lane in first.getLanes():
+            det_id = f"det_{spec.junction_id}_{branch}_{lane.getIndex()}"
+            ids.append(det_id)
+            placements.append(DetectorPlacement(det_id, lane.getID(), min(zone[0].start_m, lane.getLength())))
+        zones[branch] = zone
+        detectors[branch] = tuple(ids)
+    down = downstream_edges(net, main.getID(), merge.getID())
+    layout = JunctionLayout(
+        junction_id=spec.junction_id,
+        approach_edges=MappingProxyType({"main": main.getID(), "ramp": ramp.getID()}),
+        merge_edge=merge.getID(),
+        detectors=MappingProxyType(detectors),
+        coordination_zone=MappingProxyType(zones),
+        cruise_zone=cruise_zone(net, down, d2_m),
+        d1_m=d1_m,
+        d2_m=d2_m,
+        threshold_s=threshold_s,
+        downstream_m=MappingProxyType(down),
+    )
+    return layout, tuple(placements)
+
+
+def route_edges(net: Any, from_edge: str, to_edge: str, field: str) -> tuple[str, ...]:
+    """Shortest route from ``from_edge`` to ``to_edge``; an unknown edge or no path is an error."""
+    src = _edge(net, from_edge, field, "origin")
+    dst = _edge(net, to_edge, field, "destination")
+    path, _cost = net.getShortestPath(src, dst)
+    if not path:
+        raise ConfigError(field, f"no route from {from_edge!r} to {to_edge!r}")
+    return tuple(e.getID() for e in path if e.getFunction() != "internal")
+
+
+def check_route(net: Any, edges: tuple[str, ...], field: str) -> tuple[str, ...]:
+    """``edges`` if each exists and leads into the next, else :class:`ConfigError`."""
+    objs = [_edge(net, e, field, "route") for e in edges]
+    for a, b in zip(objs, objs[1:], strict=False):
+        if b not in a.getOutgoing():
+            raise ConfigError(field, f"edge {b.getID()!r} does not follow {a.getID()!r}")
+    return edges
+
+
+def detectors_xml(placements: list[DetectorPlacement], period_s: float = 86400.0) -> str:
+    """Additional file with one induction loop per placement (no file output: ``file="NUL"``)."""
+    lines = [
+        f'    <inductionLoop id={quoteattr(p.detector_id)} lane={quoteattr(p.lane_id)} pos="{p.pos_m!r}" '
+        f'period="{period_s:g}" file="NUL"/>'
+        for p in placements
+    ]
+    return '<?xml version="1.0" encoding="UTF-8"?>\n<additional>\n' + "\n".join(lines) + "\n</additional>\n"

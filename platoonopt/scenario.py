@@ -1,0 +1,492 @@
+"""Scenarios: TOML definitions (``scenarios/*.toml``) and building them into SUMO input files.
+
+A scenario file has ``name``, optional ``description``, a ``[params]`` table (the scenario's own
+:class:`~platoonopt.params.RunParams` defaults), a road network and demand. The network is either a
+generated ``[corridor]`` (see :mod:`platoonopt.network`) or ``[network] net_file = "x.net.xml"``
+(relative to the scenario file) with ``[[junctions]]`` named by their edges. Demand is an O-D table
+(``[demand] od_file``) or ``[[flows]]`` (``from``/``to`` edges or an explicit ``route``, ``vph``).
+``scenarios/README.md`` documents every key. Mistakes raise :class:`ConfigError` naming the file and key.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+import tomllib
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+from platoonopt import demand as dm
+from platoonopt import network as nw
+from platoonopt.errors import ConfigError
+from platoonopt.layout import BuiltScenario, JunctionLayout
+from platoonopt.params import RunParams
+from platoonopt.resources import scenarios_dir
+
+_SHIPPED: tuple[str, ...] = ("single-junction", "i210")
+
+
+@dataclass(frozen=True)
+class NetFile:
+    """An existing SUMO network; ``speed_limit_mps`` is the limit trucks' ``speedFactor`` refers to."""
+
+    path: Path
+    speed_limit_mps: float | None = None
+
+
+@dataclass(frozen=True)
+class FlowSpec:
+    """One constant flow from ``[[flows]]``: ``route`` given, or found from ``from_edge`` to ``to_edge``."""
+
+    vph: float
+    from_edge: str = ""
+    to_edge: str = ""
+    route: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class DemandSpec:
+    """O-D table (origin/destination labels mapped to entry/exit edges) and/or explicit flows."""
+
+    od_file: Path | None = None
+    origins: Mapping[str, str] = field(default_factory=dict)
+    destinations: Mapping[str, str] = field(default_factory=dict)
+    flows: tuple[FlowSpec, ...] = ()
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A loaded scenario: parameters, road network, coordinated junctions and demand."""
+
+    name: str
+    params: RunParams
+    network: nw.Corridor | NetFile
+    junctions: tuple[nw.JunctionSpec, ...]
+    demand: DemandSpec
+    source: Path | None = None
+    description: str = ""
+
+    @property
+    def junction_ids(self) -> tuple[str, ...]:
+        return tuple(j.junction_id for j in self.junctions)
+
+    def with_overrides(self, overrides: Mapping[str, object] | None) -> Scenario:
+        """A copy with ``--set``-style overrides applied to its parameters (validated)."""
+        if not overrides:
+            return self
+        return replace(self, params=self.params.with_overrides(overrides, junction_ids=self.junction_ids))
+
+
+def shipped_scenarios() -> tuple[str, ...]:
+    """Names of the scenarios shipped with the package."""
+    return _SHIPPED
+
+
+def load_scenario(name_or_path: str | Path, overrides: Mapping[str, object] | None = None) -> Scenario:
+    """Load a shipped scenario by name (``"single-junction"``, ``"i210"``) or a ``.toml`` file."""
+    if isinstance(name_or_path, str) and name_or_path in _SHIPPED:
+        path = scenarios_dir() / f"{name_or_path}.toml"
+    else:
+        path = Path(name_or_path)
+        if not path.is_file():
+            raise ConfigError(
+                "scenario",
+                f"{str(name_or_path)!r} is neither a shipped scenario ({', '.join(_SHIPPED)}) nor a file",
+            )
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), f"invalid TOML: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(str(path), f"cannot read: {exc}") from None
+    return _parse(data, path).with_overrides(overrides)
+
+
+# ---------------------------------------------------------------------------------------- parsing
+
+
+class _Table:
+    """A TOML table being read: typed getters that name ``file: key`` on error, unknown-key check."""
+
+    def __init__(self, data: Any, path: Path, key: str) -> None:
+        self.path, self.key = path, key
+        if not isinstance(data, dict):
+            self.fail("", f"expected a table, got {type(data).__name__}")
+        self.data: dict[str, Any] = data
+
+    def field(self, name: str) -> str:
+        full = f"{self.key}.{name}" if self.key and name else (self.key or name)
+        return f"{self.path.name}: {full}"
+
+    def fail(self, name: str, message: str) -> None:
+        raise ConfigError(self.field(name), message)
+
+    def only(self, *allowed: str) -> None:
+        for name in self.data:
+            if name not in allowed:
+                self.fail(name, f"unknown key; allowed: {', '.join(allowed)}")
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def get(
+        self, name: str, kind: type | tuple[type, ...], default: Any = ..., *, lo: float | None = None
+    ) -> Any:
+        if name not in self.data:
+            if default is ...:
+                self.fail(name, "missing")
+            return default
+        value = self.data[name]
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        if isinstance(value, bool) and bool not in kinds or not isinstance(value, kinds):
+            self.fail(name, f"expected {' or '.join(k.__name__ for k in kinds)}, got {value!r}")
+        if lo is not None and value < lo:
+            self.fail(name, f"must be >= {lo:g}, got {value!r}")
+        return value
+
+    def num(self, name: str, default: Any = ..., *, lo: float | None = None) -> Any:
+        value = self.get(name, (int, float), default, lo=lo)
+        return float(value) if isinstance(value, int) else value
+
+    def lengths(self, name: str, default: Any = ...) -> tuple[float, ...]:
+        value = self.data.get(name, default)
+        if value is ...:
+            self.fail(name, "missing")
+        items = value if isinstance(value, list) else [value]
+        if not items or any(isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0 for v in items):
+            self.fail(name, f"expected a length > 0 (m) or a list of them, got {value!r}")
+        return tuple(float(v) for v in items)
+
+    def sub(self, name: str) -> _Table:
+        return _Table(self.data[name], self.path, f"{self.key}.{name}" if self.key else name)
+
+    def items(self, name: str) -> list[_Table]:
+        value = self.data.get(name, [])
+        if not isinstance(value, list):
+            self.fail(name, "expected an array of tables ([[...]])")
+        return [_Table(v, self.path, f"{name}[{i}]") for i, v in enumerate(value)]
+
+
+def _parse(data: dict[str, Any], path: Path) -> Scenario:
+    top = _Table(data, path, "")
+    top.only("name", "description", "params", "corridor", "network", "junctions", "demand", "flows")
+    name = top.get("name", str)
+    description = top.get("description", str, "")
+    if top.has("corridor") == top.has("network"):
+        top.fail("corridor", "give exactly one of [corridor] (generated) or [network] (net_file)")
+    if top.has("corridor"):
+        if top.has("junctions"):
+            top.fail(
+                "junctions", "[[junctions]] go with [network] net_file; a corridor has corridor.junctions"
+            )
+        corridor = _parse_corridor(top.sub("corridor"))
+        network: nw.Corridor | NetFile = corridor
+        junctions = nw.corridor_junction_specs(corridor)
+    else:
+        net = top.sub("network")
+        net.only("net_file", "speed_limit_mps")
+        net_path = (path.parent / net.get("net_file", str)).resolve()
+        if not net_path.is_file():
+            net.fail("net_file", f"no such file: {net_path}")
+        network = NetFile(net_path, net.num("speed_limit_mps", None, lo=0.1))
+        junctions = _parse_junctions(top)
+    params = _parse_params(top, tuple(j.junction_id for j in junctions))
+    demand = _parse_demand(top, path, network)
+    return Scenario(name, params, network, junctions, demand, path.resolve(), description)
+
+
+def _parse_params(top: _Table, junction_ids: tuple[str, ...]) -> RunParams:
+    if not top.has("params"):
+        return RunParams()
+    table = top.sub("params")
+    defaults = RunParams()
+    names = {f.name for f in fields(RunParams)} - {"junction_thresholds_s"}
+    flat: dict[str, object] = {}
+    for key in table.data:
+        if key == "junction_thresholds_s":
+            thresholds = table.sub(key)
+            for jid in thresholds.data:
+                flat[f"threshold_s.{jid}"] = thresholds.num(jid)
+            continue
+        base = "threshold_s" if key.startswith("threshold_s.") else key
+        if base not in names:
+            table.fail(key, f"unknown parameter; known: {', '.join(sorted(names))}, junction_thresholds_s")
+        flat[key] = table.get(key, str) if isinstance(getattr(defaults, base), str) else table.num(key)
+    try:
+        return defaults.with_overrides(flat, junction_ids=junction_ids)
+    except ConfigError as exc:
+        raise ConfigError(table.field(exc.field), exc.message) from None
+
+
+def _parse_corridor(t: _Table) -> nw.Corridor:
+    t.only("speed_limit_mps", "start_lanes", "start_node", "exit_m", "exit_beyond_d2_m", "junctions")
+    if t.has("exit_m") and t.has("exit_beyond_d2_m"):
+        t.fail("exit_m", "give exit_m or exit_beyond_d2_m, not both")
+    junctions = []
+    for j in t.items("junctions"):
+        j.only(
+            "id",
+            "node",
+            "upstream_m",
+            "main_lanes",
+            "off_ramp_m",
+            "off_ramp_lanes",
+            "weave_m",
+            "on_ramp_m",
+            "on_ramp_lanes",
+            "acceleration_lane_m",
+        )
+        junctions.append(
+            nw.CorridorJunction(
+                junction_id=j.get("id", str, f"J{len(junctions) + 1}"),
+                node=j.get("node", int, len(junctions) + 2),
+                upstream_m=j.lengths("upstream_m"),
+                on_ramp_m=j.lengths("on_ramp_m"),
+                main_lanes=j.get("main_lanes", int, None, lo=1),
+                off_ramp_m=j.num("off_ramp_m", 0.0, lo=0),
+                off_ramp_lanes=j.get("off_ramp_lanes", int, 1, lo=1),
+                weave_m=j.num("weave_m", 300.0, lo=1),
+                on_ramp_lanes=j.get("on_ramp_lanes", int, 1, lo=1),
+                acceleration_lane_m=j.num("acceleration_lane_m", 250.0, lo=1),
+            )
+        )
+    beyond = t.num("exit_beyond_d2_m", None, lo=1)
+    corridor = nw.Corridor(
+        junctions=tuple(junctions),
+        speed_limit_mps=t.num("speed_limit_mps", 29.06, lo=0.1),
+        start_lanes=t.get("start_lanes", int, 4, lo=1),
+        start_node=t.get("start_node", int, 1),
+        exit_m=None if beyond is not None else t.num("exit_m", 1000.0, lo=1),
+        exit_beyond_d2_m=beyond,
+    )
+    corridor.validate(f"{t.path.name}: corridor.")
+    return corridor
+
+
+def _parse_junctions(top: _Table) -> tuple[nw.JunctionSpec, ...]:
+    specs = []
+    for k, j in enumerate(top.items("junctions")):
+        j.only("id", "main_edge", "ramp_edge", "merge_edge")
+        specs.append(
+            nw.JunctionSpec(
+                j.get("id", str, f"J{k + 1}"),
+                j.get("main_edge", str),
+                j.get("ramp_edge", str),
+                j.get("merge_edge", str),
+            )
+        )
+    if not specs:
+        top.fail("junctions", "a [network] scenario needs at least one [[junctions]] entry")
+    if len({s.junction_id for s in specs}) != len(specs):
+        top.fail("junctions", "junction ids must be unique")
+    return tuple(specs)
+
+
+def _corridor_od_edges(c: nw.Corridor, labels: set[str], where: str) -> tuple[dict[str, str], dict[str, str]]:
+    """Entry and exit edge of each O-D node of a corridor.
+
+    Node ``n`` enters at the on-ramp of the junction at node ``n`` (the mainline start when ``n`` lies
+    before the first junction) and leaves at that junction's off-ramp (the mainline end when ``n``
+    lies after the last junction). Other nodes have no entry/exit, and their flows are left out: a
+    single-junction corridor at node 2 keeps the flows that pass node 2 on the mainline and those
+    entering there.
+    """
+    first, last = c.junctions[0].node, c.junctions[-1].node
+    start, end = nw.corridor_endpoints(c)
+    by_node = {j.node: j.edge_ids() for j in c.junctions}
+    origins, destinations = {}, {}
+    for label in sorted(labels):
+        try:
+            n = int(label)
+        except ValueError:
+            raise ConfigError(where, f"O-D node {label!r} is not a node number of the corridor") from None
+        if n in by_node:
+            origins[label] = by_node[n]["on"][0]
+            if by_node[n]["off"]:
+                destinations[label] = by_node[n]["off"]
+        elif c.start_node <= n < first:
+            origins[label] = start
+        elif n > last:
+            destinations[label] = end
+    return origins, destinations
+
+
+def _parse_demand(top: _Table, path: Path, network: nw.Corridor | NetFile) -> DemandSpec:
+    flows = []
+    for f in top.items("flows"):
+        f.only("from", "to", "route", "vph")
+        vph = f.num("vph", lo=0)
+        if f.has("route"):
+            route = f.get("route", list)
+            if not route or not all(isinstance(e, str) for e in route) or f.has("from") or f.has("to"):
+                f.fail("route", "expected a list of edge ids (and no from/to)")
+            flows.append(FlowSpec(vph, route=tuple(route)))
+        else:
+            flows.append(FlowSpec(vph, f.get("from", str), f.get("to", str)))
+    if not top.has("demand"):
+        if not flows:
+            top.fail("demand", "missing: give [demand] od_file or [[flows]]")
+        return DemandSpec(flows=tuple(flows))
+    d = top.sub("demand")
+    d.only("od_file", "origins", "destinations")
+    od_file = (path.parent / d.get("od_file", str)).resolve()
+    if not od_file.is_file():
+        d.fail("od_file", f"no such file: {od_file}")
+    if isinstance(network, nw.Corridor):
+        if d.has("origins") or d.has("destinations"):
+            d.fail("origins", "a corridor maps O-D nodes to its ramps itself")
+        labels = {n for pair in dm.read_od_table(od_file).flows_vph for n in pair}
+        origins, destinations = _corridor_od_edges(network, labels, d.field("od_file"))
+    else:
+        maps = []
+        for key in ("origins", "destinations"):
+            m = d.sub(key) if d.has(key) else d.fail(key, "missing: map O-D labels to edge ids")
+            maps.append({str(k): m.get(k, str) for k in m.data})
+        origins, destinations = maps
+    return DemandSpec(od_file, MappingProxyType(origins), MappingProxyType(destinations), tuple(flows))
+
+
+# --------------------------------------------------------------------------------------- building
+
+
+def _demand_flows(scenario: Scenario, net: Any) -> tuple[dm.Flow, ...]:
+    spec = scenario.demand
+    name = scenario.source.name if scenario.source else scenario.name
+    flows: list[dm.Flow] = []
+    if spec.od_file is not None:
+        table = dm.read_od_table(spec.od_file)
+        if scenario.params.duration_s > table.span_s:
+            raise ConfigError(
+                "duration_s",
+                f"{scenario.params.duration_s:g} s exceeds the O-D table's "
+                f"{table.span_s:g} s ({spec.od_file.name})",
+            )
+        routes = {}
+        for o, d in table.flows_vph:
+            if o in spec.origins and d in spec.destinations:
+                routes[(o, d)] = nw.route_edges(
+                    net, spec.origins[o], spec.destinations[d], f"{name}: demand O-D {o}-{d}"
+                )
+        flows.extend(dm.od_flows(table, routes))
+    for k, f in enumerate(spec.flows):
+        key = f"{name}: flows[{k}]"
+        if f.route:
+            route = nw.check_route(net, f.route, key)
+        else:
+            route = nw.route_edges(net, f.from_edge, f.to_edge, key)
+        flows.append(dm.Flow(f"f{k}", route, (f.vph,)))
+    return tuple(flows)
+
+
+def _speed_limit_mps(scenario: Scenario, net: Any) -> float:
+    if isinstance(scenario.network, nw.Corridor):
+        return scenario.network.speed_limit_mps
+    if scenario.network.speed_limit_mps is not None:
+        return scenario.network.speed_limit_mps
+    return max(net.getEdge(j.main_edge).getSpeed() for j in scenario.junctions)
+
+
+def sumocfg_xml(stem: str, params: RunParams, seed: int, emissions_output: bool) -> str:
+    """A configuration plain ``sumo -c`` runs; with ``emissions_output`` it also writes tripinfo
+    with every vehicle's fuel (unfinished vehicles included) for cross-checks."""
+    extra = ""
+    if emissions_output:
+        extra = (
+            "    <output>\n"
+            f'        <tripinfo-output value="{stem}.tripinfo.xml"/>\n'
+            '        <tripinfo-output.write-unfinished value="true"/>\n'
+            "    </output>\n"
+            "    <emissions>\n"
+            '        <device.emissions.probability value="1"/>\n'
+            "    </emissions>\n"
+        )
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<configuration>\n'
+        "    <input>\n"
+        f'        <net-file value="{stem}.net.xml"/>\n'
+        f'        <route-files value="{stem}.rou.xml"/>\n'
+        f'        <additional-files value="{stem}.add.xml"/>\n'
+        "    </input>\n"
+        "    <time>\n"
+        '        <begin value="0"/>\n'
+        f'        <end value="{params.duration_s:g}"/>\n'
+        f'        <step-length value="{params.step_length_s:g}"/>\n'
+        "    </time>\n"
+        f"{extra}"
+        "    <random_number>\n"
+        f'        <seed value="{seed}"/>\n'
+        "    </random_number>\n"
+        "</configuration>\n"
+    )
+
+
+def build_scenario(
+    scenario: Scenario, out_dir: str | Path, *, seed: int = 0, emissions_output: bool = False
+) -> BuiltScenario:
+    """Write net, routes, detectors and a ``.sumocfg`` for ``scenario`` into ``out_dir``.
+
+    Everything is written to a temporary folder next to ``out_dir`` and moved into place at the end,
+    so an error leaves no partial output. Returns the files and every junction's layout.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError("seed", f"must be a non-negative integer, got {seed!r}")
+    out = Path(out_dir).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    params = scenario.params
+    stem = scenario.name
+    where = scenario.source.name if scenario.source else scenario.name
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        net_tmp = tmp / f"{stem}.net.xml"
+        if isinstance(scenario.network, nw.Corridor):
+            shutil.copyfile(nw.compile_network(nw.corridor_plain_xml(scenario.network, params.d2_m)), net_tmp)
+        else:
+            shutil.copyfile(scenario.network.path, net_tmp)
+        net = nw.read_network(net_tmp)
+        layouts: list[JunctionLayout] = []
+        placements: list[nw.DetectorPlacement] = []
+        for k, spec in enumerate(scenario.junctions):
+            prefix = f"{where}: junctions[{k}] ({spec.junction_id})."
+            layout, dets = nw.resolve_junction(
+                net, spec, params.d1_m, params.d2_m, params.threshold_for(spec.junction_id), prefix
+            )
+            layouts.append(layout)
+            placements.extend(dets)
+        departures, routes = dm.generate_departures(_demand_flows(scenario, net), params, seed)
+        (tmp / f"{stem}.rou.xml").write_text(
+            dm.routes_xml(departures, routes, params, _speed_limit_mps(scenario, net))
+        )
+        (tmp / f"{stem}.add.xml").write_text(nw.detectors_xml(placements))
+        (tmp / f"{stem}.sumocfg").write_text(sumocfg_xml(stem, params, seed, emissions_output))
+        _move_into(tmp, out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return BuiltScenario(
+        name=scenario.name,
+        directory=out,
+        net_file=out / f"{stem}.net.xml",
+        route_file=out / f"{stem}.rou.xml",
+        additional_file=out / f"{stem}.add.xml",
+        sumocfg_file=out / f"{stem}.sumocfg",
+        junctions=tuple(layouts),
+        cav_type_id=dm.CAV_TYPE_ID,
+        cacc_type_id=dm.CACC_TYPE_ID,
+        background_type_ids=(dm.BACKGROUND_TYPE_ID,),
+        seed=seed,
+        duration_s=params.duration_s,
+        step_length_s=params.step_length_s,
+    )
+
+
+def _move_into(tmp: Path, out: Path) -> None:
+    """Move the finished files from ``tmp`` into ``out`` (renaming the folder when ``out`` is new)."""
+    if not out.exists():
+        tmp.rename(out)
+        return
+    if not out.is_dir():
+        raise ConfigError("out", f"{out} exists and is not a folder")
+    for item in sorted(tmp.iterdir()):
+        item.replace(out / item.name)
