@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import ArrayLike
 
-from platoonopt.errors import ConfigError, check_range
+from platoonopt.errors import ConfigError, SimulationError, check_range
 from platoonopt.resources import models_dir
 
 DIESEL_DENSITY_G_PER_L = 836.0
@@ -329,19 +329,19 @@ def emissions_map_points(
         out = Path(tmp) / "map.csv"
         cmd = [str(sumo_binary("emissionsMap")), "-e", emission_class]
         for axis, (lo, hi, step) in (("v", v_range_mps), ("a", a_range_mps2), ("s", (0.0, 0.0, 1.0))):
-            cmd += [f"--{axis}-min", repr(lo), f"--{axis}-max", repr(hi), f"--{axis}-step", repr(step)]
+            for bound, value in (("min", lo), ("max", hi), ("step", step)):
+                cmd += [f"--{axis}-{bound}", repr(float(value))]
         cmd += ["--precision", "6", "-o", str(out), *extra_args]
         proc = subprocess.run(cmd, env=sumo_env(), capture_output=True, text=True, check=False)
-        rows = []
-        if proc.returncode == 0 and out.is_file():
-            for line in out.read_text().splitlines():
-                parts = line.split(";")
-                if len(parts) == 5 and parts[3] == "fuel":
-                    rows.append((float(parts[0]), float(parts[1]), float(parts[4])))
-    if not rows:
+        text = out.read_text() if proc.returncode == 0 and out.is_file() else ""
+    rows = [(float(p[0]), float(p[1]), float(p[4])) for p in (line.split(";") for line in text.splitlines())
+            if len(p) == 5 and p[3] == "fuel"]
+    if rows:
+        return np.array(rows)
+    if "not found" in proc.stderr or proc.returncode == 0:  # SUMO: "String '<name>' not found."
         raise ConfigError("emission_class", f"SUMO does not know {emission_class!r}; known HBEFA3 classes: "
                           + ", ".join(HBEFA3_CLASSES))
-    return np.array(rows)
+    raise SimulationError(f"emissionsMap failed for {emission_class!r}: {proc.stderr.strip()}")
 
 
 def _print_tolerance(f: np.ndarray) -> np.ndarray:
