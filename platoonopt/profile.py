@@ -1,0 +1,319 @@
+"""The catch-up speed profile a coordinated follower drives, and its exact fuel.
+
+The paper (section "Upper Level Coordination") gives only the follower's *average* speed
+V_f = D1 / (D1/V0 − h). A real truck cannot jump to V_f: it accelerates, cruises and slows down
+again so that it reaches the junction at the leader's speed at the scheduled time. This module is the
+single definition of that profile: :func:`catch_up_profile` is used both by the threshold controller
+(re-planned every control tick from the measured state) and by the ``complete`` ΔF1 of
+:mod:`platoonopt.analysis`, so the analytic number and the closed loop describe the same motion.
+
+:class:`FuelIntegrator` integrates SUMO's fuel rate (``FuelModel.rate_mg_s``, with its clamp at zero
+and coasting cut) exactly over constant-acceleration phases, which is what the profile is made of.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from platoonopt.errors import ConfigError, check_range
+
+if TYPE_CHECKING:
+    from platoonopt.fuel import FuelModel
+
+Status = Literal["on_time", "late", "early"]
+
+@dataclass(frozen=True)
+class CatchUpProfile:
+    """Three constant-acceleration phases: ``v_start -> cruise`` (``accel1_mps2``), cruise, ``cruise -> end``.
+
+    ``status`` is ``"on_time"`` when the profile covers ``distance_m`` in exactly ``time_s`` and ends at
+    ``v_end_mps`` without exceeding ``v_cap_mps``. ``"late"`` means that is impossible: the profile is
+    then the paper's chase (eq. ``Eq.speed_limit``: keep going at V̂f) — accelerate to the cap and hold it
+    to the end of the distance, with no final phase (``final_speed_mps`` is what it reaches).
+    ``"early"`` means even the slowest admissible profile arrives too soon (only possible after
+    measurement noise); the profile is then that slowest one. Durations in s, speeds in m/s.
+    """
+
+    distance_m: float
+    time_s: float
+    v_start_mps: float
+    v_end_mps: float
+    cruise_speed_mps: float
+    accel1_mps2: float
+    accel3_mps2: float
+    phase1_s: float
+    cruise_s: float
+    phase3_s: float
+    status: Status
+
+    @property
+    def feasible(self) -> bool:
+        """True when the profile meets the target time and end speed under the cap."""
+        return self.status == "on_time"
+
+    @property
+    def duration_s(self) -> float:
+        """Time the profile takes to cover ``distance_m`` (equals ``time_s`` when feasible)."""
+        return self.phase1_s + self.cruise_s + self.phase3_s
+
+    @property
+    def final_speed_mps(self) -> float:
+        """Speed at the end of the distance (``v_end_mps`` when feasible)."""
+        return self.cruise_speed_mps + self.accel3_mps2 * self.phase3_s
+
+    def speed_at(self, t_s: ArrayLike) -> np.ndarray:
+        """Speed (m/s) at time ``t_s`` after the start; after the end, the final speed."""
+        t = np.clip(np.asarray(t_s, dtype=float), 0.0, self.duration_s)
+        t1, t2 = self.phase1_s, self.phase1_s + self.cruise_s
+        v1 = self.v_start_mps + self.accel1_mps2 * np.minimum(t, t1)
+        v3 = self.cruise_speed_mps + self.accel3_mps2 * np.maximum(t - t2, 0.0)
+        return np.where(t <= t1, v1, np.where(t <= t2, self.cruise_speed_mps, v3))
+
+    def distance_at(self, t_s: ArrayLike) -> np.ndarray:
+        """Distance (m) covered by time ``t_s``; beyond the end it continues at the final speed."""
+        t = np.asarray(t_s, dtype=float)
+        tc = np.clip(t, 0.0, self.duration_s)
+        t1, t2 = self.phase1_s, self.phase1_s + self.cruise_s
+        a1 = np.minimum(tc, t1)
+        d = self.v_start_mps * a1 + 0.5 * self.accel1_mps2 * a1 * a1
+        d = d + self.cruise_speed_mps * np.clip(tc - t1, 0.0, self.cruise_s)
+        a3 = np.maximum(tc - t2, 0.0)
+        d = d + self.cruise_speed_mps * a3 + 0.5 * self.accel3_mps2 * a3 * a3
+        return d + self.final_speed_mps * np.maximum(t - self.duration_s, 0.0)
+
+    def sample(self, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """``(times_s, speeds_mps)`` every ``dt_s`` from 0 to the end (inclusive, last step may be short)."""
+        dt = check_range("dt_s", dt_s, 0.0, None, lo_open=True)
+        n = int(math.floor(self.duration_s / dt + 1e-9))
+        times = np.arange(n + 1) * dt
+        if times[-1] < self.duration_s - 1e-9:
+            times = np.append(times, self.duration_s)
+        return times, self.speed_at(times)
+
+
+def catch_up_profile(
+    distance_m: float,
+    time_s: float,
+    v_start_mps: float,
+    v_end_mps: float,
+    accel_mps2: float,
+    decel_mps2: float,
+    v_cap_mps: float,
+) -> CatchUpProfile:
+    """The profile covering ``distance_m`` in ``time_s`` from ``v_start_mps`` to ``v_end_mps``.
+
+    Departs from the paper, which assumes the follower drives the whole zone at the constant average
+    speed V_f: here it changes speed at ``accel_mps2`` (speeding up) or ``decel_mps2`` (slowing down,
+    a positive number) to a cruise speed v_c, holds it, then changes to the end speed, choosing v_c so
+    that position and time match. The covered distance is increasing in v_c wherever the phases fit in
+    ``time_s``, so v_c is unique; it is found by bisection to 1e-12 m/s. With v_c capped at
+    ``v_cap_mps`` (V̂f) and no way to arrive on time, the result is the paper's chase at V̂f (status
+    ``"late"``).
+    """
+    d = check_range("distance_m", distance_m, 0.0, None)
+    t = check_range("time_s", time_s, None, None)
+    vs = check_range("v_start_mps", v_start_mps, 0.0, None)
+    ve = check_range("v_end_mps", v_end_mps, 0.0, None)
+    a = check_range("accel_mps2", accel_mps2, 0.0, None, lo_open=True)
+    b = check_range("decel_mps2", decel_mps2, 0.0, None, lo_open=True)
+    cap = check_range("v_cap_mps", v_cap_mps, 0.0, None, lo_open=True)
+    if ve > cap:
+        raise ConfigError("v_end_mps", f"must not exceed v_cap_mps ({cap:g}), got {ve:g}")
+
+    def rate(v_from: float, v_to: float) -> float:
+        return a if v_to >= v_from else b
+
+    def phases(vc: float) -> tuple[float, float]:
+        return abs(vc - vs) / rate(vs, vc), abs(ve - vc) / rate(vc, ve)
+
+    def covered(vc: float) -> float:
+        t1, t3 = phases(vc)
+        return 0.5 * (vs + vc) * t1 + vc * (t - t1 - t3) + 0.5 * (vc + ve) * t3
+
+    def build(vc: float, status: Status) -> CatchUpProfile:
+        t1, t3 = phases(vc)
+        s1 = 1.0 if vc >= vs else -1.0
+        s3 = 1.0 if ve >= vc else -1.0
+        return CatchUpProfile(d, t, vs, ve, vc, s1 * rate(vs, vc), s3 * rate(vc, ve), t1,
+                              max(t - t1 - t3, 0.0), t3, status)
+
+    # Admissible cruise speeds: the two phases fit in time_s (t1 + t3 is convex in v_c) and 0 <= v_c <= cap.
+    hi = min(cap, _largest_speed(vs, ve, a, b, t))
+    lo = max(0.0, _smallest_speed(vs, ve, a, b, t))
+    if t <= 0 or hi < lo or covered(hi) < d - 1e-9:
+        return _chase(d, t, vs, ve, a, b, cap)
+    if covered(lo) > d + 1e-9:
+        return build(lo, "early")
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if covered(mid) < d:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-12:
+            break
+    return build(0.5 * (lo + hi), "on_time")
+
+
+def _largest_speed(vs: float, ve: float, a: float, b: float, t: float) -> float:
+    """Largest v_c >= max(vs, ve) whose speed-up (at a) and slow-down (at b) phases fit in ``t``."""
+    top = max(vs, ve)
+    base = (top - vs) / a + (top - ve) / b
+    return -math.inf if base > t else top + (t - base) / (1.0 / a + 1.0 / b)
+
+
+def _smallest_speed(vs: float, ve: float, a: float, b: float, t: float) -> float:
+    """Smallest v_c <= min(vs, ve) whose slow-down (at b) and speed-up (at a) phases fit in ``t``."""
+    bottom = min(vs, ve)
+    base = (vs - bottom) / b + (ve - bottom) / a
+    return math.inf if base > t else bottom - (t - base) / (1.0 / a + 1.0 / b)
+
+
+def _chase(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: float) -> CatchUpProfile:
+    """The paper's infeasible case: change to V̂f and hold it until ``d`` is covered (no final phase)."""
+    r = a if cap >= vs else -b
+    d1 = (cap * cap - vs * vs) / (2.0 * r)
+    if d1 >= d:  # the distance ends before the cap is reached
+        v_end = math.sqrt(max(vs * vs + 2.0 * r * d, 0.0))
+        t1 = (v_end - vs) / r if r != 0 else 0.0
+        return CatchUpProfile(d, t, vs, ve, v_end, r, 0.0, t1, 0.0, 0.0, "late")
+    return CatchUpProfile(d, t, vs, ve, cap, r, 0.0, (cap - vs) / r, (d - d1) / cap, 0.0, "late")
+
+
+class FuelIntegrator:
+    """Exact fuel (g) of constant-acceleration phases under SUMO's rate, with clamp and coasting cut.
+
+    For a phase at acceleration a the fuel is ∫ f(v, a) dt = (1/a) ∫ f(v, a) dv. For fixed a, SUMO's
+    rate is either the cubic polynomial of eq. ``Eq.fuel_rate`` or exactly zero (clamp, coasting cut).
+    The speeds where it switches are located on a 0.005 m/s grid and refined by bisection; between
+    them (and at least every 1 m/s) the rate is interpolated exactly by a cubic through four points
+    of ``FuelModel.rate_mg_s`` and integrated in closed form, so integrals are exact up to rounding
+    and cheap to evaluate for arrays of speeds in ``[0, v_max_mps]``.
+    """
+
+    def __init__(self, fuel_model: FuelModel, v_max_mps: float) -> None:
+        self.fuel_model = fuel_model
+        self.v_max_mps = check_range("v_max_mps", v_max_mps, 0.0, None, lo_open=True)
+        self._tables: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+    def cruise_g(self, v_mps: ArrayLike, duration_s: ArrayLike) -> np.ndarray:
+        """Fuel (g) of holding ``v_mps`` for ``duration_s``."""
+        return self.fuel_model.rate_mg_s(v_mps, 0.0) * np.asarray(duration_s, dtype=float) / 1000.0
+
+    def phase_g(self, v_from_mps: ArrayLike, v_to_mps: ArrayLike, accel_mps2: float) -> np.ndarray:
+        """Fuel (g) of changing speed from ``v_from_mps`` to ``v_to_mps`` at constant ``accel_mps2``."""
+        if accel_mps2 == 0:
+            raise ConfigError("accel_mps2", "a speed-change phase needs a non-zero acceleration")
+        g0 = self.antiderivative(v_from_mps, accel_mps2)
+        return (self.antiderivative(v_to_mps, accel_mps2) - g0) / accel_mps2 / 1000.0
+
+    def profile_g(self, profile: CatchUpProfile) -> float:
+        """Fuel (g) of a whole :class:`CatchUpProfile`."""
+        total = float(self.cruise_g(profile.cruise_speed_mps, profile.cruise_s))
+        p = profile
+        if p.phase1_s > 0:
+            total += float(self.phase_g(p.v_start_mps, p.cruise_speed_mps, p.accel1_mps2))
+        if p.phase3_s > 0:
+            total += float(self.phase_g(p.cruise_speed_mps, p.final_speed_mps, p.accel3_mps2))
+        return total
+
+    def antiderivative(self, v_mps: ArrayLike, accel_mps2: float) -> np.ndarray:
+        """∫_0^v rate_mg_s(u, a) du (mg·m/s²) at fixed acceleration a, for speeds in ``[0, v_max_mps]``."""
+        v = np.asarray(v_mps, dtype=float)
+        if np.any(v < -1e-9) or np.any(v > self.v_max_mps * (1 + 1e-9)):
+            raise ConfigError("v_mps", f"speeds must lie in [0, {self.v_max_mps:g}] m/s for this integrator")
+        edges, coefs = self._table(float(accel_mps2))
+        x = np.clip(v, 0.0, self.v_max_mps)
+        j = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, len(edges) - 2)
+        c = coefs[j]
+        t = x - edges[j]
+        return c[..., 0] + t * (c[..., 1] + t * (c[..., 2] + t * (c[..., 3] + t * c[..., 4])))
+
+    def _table(self, a: float) -> tuple[np.ndarray, np.ndarray]:
+        if a not in self._tables:
+            self._tables[a] = self._build_table(a)
+        return self._tables[a]
+
+    def _build_table(self, a: float) -> tuple[np.ndarray, np.ndarray]:
+        """Piece edges and, per piece, the quartic antiderivative in (v − edge): 5 coefficients."""
+        rate = self.fuel_model.rate_mg_s
+        vmax = self.v_max_mps
+        grid = np.linspace(0.0, vmax, max(int(math.ceil(vmax / 0.005)), 2) + 1)
+        on = rate(grid, a) > 0.0
+        switches = []
+        for i in np.flatnonzero(on[1:] != on[:-1]):
+            lo, hi = grid[i], grid[i + 1]
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if (rate(mid, a) > 0.0) == on[i] else (lo, mid)
+            switches.append(hi)
+        edges = np.unique(np.concatenate([np.linspace(0.0, vmax, int(math.ceil(vmax)) + 1), switches]))
+        width = np.diff(edges)
+        # Four interior Chebyshev points per piece avoid evaluating exactly at a switch.
+        nodes = np.cos((2 * np.arange(4) + 1) * math.pi / 8)[::-1]
+        local = 0.5 * width[:, None] * (nodes + 1.0)
+        values = rate(edges[:-1, None] + local, a)
+        coefs = np.zeros((width.size, 5))
+        for k in range(width.size):
+            cubic = np.polynomial.polynomial.polyfit(local[k], values[k], 3)
+            coefs[k, 1:] = cubic / np.arange(1, 5)
+        ends = np.einsum("kp,kp->k", coefs[:, 1:], np.stack([width**p for p in range(1, 5)], axis=1))
+        coefs[:, 0] = np.concatenate([[0.0], np.cumsum(ends)[:-1]])
+        return edges, coefs
+
+
+def shortest_time_s(
+    distance_m: float, v_mps: float, v_cap_mps: float, accel_mps2: float, decel_mps2: float
+) -> float:
+    """Shortest time to cover ``distance_m`` starting and ending at ``v_mps`` without exceeding the cap."""
+    a, b = accel_mps2, decel_mps2
+    ramp = (v_cap_mps**2 - v_mps**2) * (1.0 / (2.0 * a) + 1.0 / (2.0 * b))
+    if ramp <= distance_m:
+        return (v_cap_mps - v_mps) * (1.0 / a + 1.0 / b) + (distance_m - ramp) / v_cap_mps
+    v_peak = math.sqrt(v_mps**2 + 2.0 * distance_m * a * b / (a + b))  # triangle below the cap
+    return (v_peak - v_mps) * (1.0 / a + 1.0 / b)
+
+
+def round_trip_fuel_g(
+    integ: FuelIntegrator,
+    time_s: ArrayLike,
+    distance_m: float,
+    v_mps: float,
+    v_cap_mps: float,
+    accel_mps2: float,
+    decel_mps2: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(fuel_g, on_time)`` of :func:`catch_up_profile` from ``v_mps`` back to ``v_mps``, vectorized in time.
+
+    Closed form of the profile for equal start and end speed V: with δ = D − V·T and
+    α = (1/a + 1/b)/2 the cruise speed is V ± 2|δ| / (T + sqrt(T² − 4α|δ|)) (faster when δ > 0:
+    speed up at a, slow down at b; slower otherwise: slow down at b, speed up at a). Where no such
+    profile exists under the cap (``on_time`` False) the fuel is that of the chase at V̂f.
+    """
+    a, b = accel_mps2, decel_mps2
+    t = np.asarray(time_s, dtype=float)
+    dev = distance_m - v_mps * t
+    alpha = 0.5 * (1.0 / a + 1.0 / b)
+    disc = t * t - 4.0 * alpha * np.abs(dev)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = np.nan_to_num(2.0 * np.abs(dev) / (t + np.sqrt(np.maximum(disc, 0.0))))
+    faster = dev >= 0
+    vc = np.where(faster, v_mps + u, v_mps - u)
+    on_time = (t > 0) & (disc >= 0) & (vc <= v_cap_mps * (1 + 1e-12)) & (vc >= 0)
+    vc = np.where(on_time, np.clip(vc, 0.0, v_cap_mps), v_mps)
+    u = np.abs(vc - v_mps)
+    t1 = np.where(faster, u / a, u / b)
+    t3 = np.where(faster, u / b, u / a)
+    cruise = np.where(on_time, np.maximum(t - t1 - t3, 0.0), 0.0)
+    # Faster: (v→vc at a) + (vc→v at −b); slower: (v→vc at −b) + (vc→v at a); both equal
+    # |ΔG_a/a + ΔG_b/b| with ΔG the antiderivative difference between vc and v at each acceleration.
+    change = (integ.antiderivative(vc, a) - integ.antiderivative(v_mps, a)) / a
+    change = change + (integ.antiderivative(vc, -b) - integ.antiderivative(v_mps, -b)) / b
+    fuel = np.where(faster, change, -change) / 1000.0 + integ.cruise_g(vc, cruise)
+    chase = integ.profile_g(_chase(distance_m, 0.0, v_mps, v_mps, a, b, v_cap_mps))
+    return np.where(on_time, fuel, chase), on_time
