@@ -1,0 +1,318 @@
+"""Optimal pairing: which vehicles platoon at a junction, and when each platoon meets there.
+
+Given the controlled vehicles approaching one junction (both branches), choose platoons and their
+meeting times to minimise the summed ΔF1 + ΔF2 (paper, "Minimizing Fuel Consumption": ΔTC_k =
+ΔF1^k + ΔF2^k) under the FuelModel:
+
+- ΔF1 of each vehicle is the fuel of its arrival maneuver minus that of cruising on at V0
+  (:mod:`platoonopt.controllers.maneuver`, the ``complete`` shape, c0 kept).
+- ΔF2 of every trailing member is -η·θ·s, θ = full fuel rate at V0 / V0 (the paper's ΔF2 = -ηθD2),
+  where s is the distance it really shares with its predecessor after the junction, capped at D2:
+  a truck leaving at the next off-ramp saves only up to there (route-aware; departs from the paper,
+  which always counts D2).
+- A platoon passes the junction as a train: member k at T + k·gap_s. At most ``max_platoon_size``.
+- Roles: a vehicle changes its arrival only to form a platoon. A singleton keeps its uncoordinated
+  arrival; a platoon leader may be delayed (slowed, never below v_min) but not hastened; followers
+  take any arrival their limits allow (never above V̂f). Without this rule the optimiser would also
+  change the cruise speed of lone trucks (with HBEFA3/HDV_D_EU6 fuel per metre falls with speed, so
+  every truck would cross the zone at V̂f) - a speed policy, not coordination.
+
+Exactness. The merge is first-in-first-out: vehicles pass the junction in the order of their
+uncoordinated arrival (the order the paper's threshold rule also uses). Vehicles on one branch
+cannot overtake; across branches, a swap is never needed when every vehicle has the same ΔF1 curve
+of its arrival shift and the same route (exchange argument: swapping two crossing assignments does
+not raise a cost that is a function of the shift only, and ΔF2 is symmetric). With a fixed passage
+order, a platoon is a set of vehicles passing consecutively (another vehicle between two members
+would sit inside the platoon), so platoons are contiguous blocks of that order. The dynamic
+programme below enumerates every partition into contiguous blocks and every meeting time on a time
+grid of step ``grid_step_s`` (``gap_s`` a multiple of it), with the FIFO coupling "a block's leader
+passes no earlier than the previous block's last member" carried in the state (last passage time),
+so it returns the exact optimum over that grid: O(n · max_platoon_size · grid) time. Where routes
+or start states differ, a cross-branch swap can in principle pay; FIFO is then a stated restriction.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from platoonopt.controllers.maneuver import ArrivalTable
+from platoonopt.errors import check_range
+
+
+class InfeasiblePairing(RuntimeError):
+    """No assignment satisfies every vehicle's window and the FIFO order."""
+
+
+@dataclass(frozen=True)
+class PairingSettings:
+    """Fixed inputs of the pairing at one junction.
+
+    Attributes:
+        gap_s: arrival spacing of consecutive platoon members at the junction.
+        max_platoon_size: largest platoon, leader included.
+        eta: fuel fraction a trailing member saves.
+        theta_g_per_m: fuel per metre at V0 of a lone truck (g/m).
+        d2_m: cruising distance after the junction over which platooning counts.
+        downstream_m: edge id after the merge -> distance (m) of its start from the junction.
+        grid_step_s: target time resolution of meeting times (made to divide ``gap_s``).
+    """
+
+    gap_s: float
+    max_platoon_size: int
+    eta: float
+    theta_g_per_m: float
+    d2_m: float
+    downstream_m: Mapping[str, float] = field(default_factory=dict)
+    grid_step_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        check_range("gap_s", self.gap_s, 0, None)
+        check_range("max_platoon_size", self.max_platoon_size, 1, None)
+        check_range("eta", self.eta, 0, 1, hi_open=True)
+        check_range("theta_g_per_m", self.theta_g_per_m, 0, None)
+        check_range("d2_m", self.d2_m, 0, None)
+        check_range("grid_step_s", self.grid_step_s, 0, None, lo_open=True)
+
+    @property
+    def gap_steps(self) -> int:
+        return int(round(self.gap_s / self.grid_step_s)) if self.gap_s > 0 else 0
+
+    @property
+    def step_s(self) -> float:
+        """The grid step actually used: ``gap_s / gap_steps`` (or ``grid_step_s`` if gap is 0)."""
+        return self.gap_s / max(self.gap_steps, 1) if self.gap_s > 0 else self.grid_step_s
+
+
+@dataclass(frozen=True)
+class PairingVehicle:
+    """One vehicle to pair: its arrival table (durations from ``now_s``) and route.
+
+    An *anchor* is the last vehicle that already passed the junction (``passed_at_s`` set, no table),
+    so that members still approaching can complete its platoon; ``members_ahead`` counts the
+    platoon members in front of it.
+    """
+
+    vehicle_id: str
+    table: ArrivalTable | None
+    route_edges: tuple[str, ...] = ()
+    passed_at_s: float | None = None
+    members_ahead: int = 0
+
+
+@dataclass(frozen=True)
+class PlannedPlatoon:
+    """A block of vehicles passing the junction in order at ``arrival_s`` (absolute, s)."""
+
+    vehicle_ids: tuple[str, ...]
+    arrival_s: tuple[float, ...]
+    delta_f1_g: tuple[float, ...]
+    delta_f2_g: tuple[float, ...]
+    anchored: bool = False
+
+
+@dataclass(frozen=True)
+class PairingResult:
+    platoons: tuple[PlannedPlatoon, ...]
+    delta_f1_g: float
+    delta_f2_g: float
+    step_s: float
+
+    @property
+    def delta_g(self) -> float:
+        return self.delta_f1_g + self.delta_f2_g
+
+    def assignments(self) -> dict[str, tuple[PlannedPlatoon, int]]:
+        """vehicle id -> (its platoon, its position in it)."""
+        return {vid: (p, k) for p in self.platoons for k, vid in enumerate(p.vehicle_ids)}
+
+
+def route_after_junction(route: Sequence[str], downstream_m: Mapping[str, float]) -> tuple[str, ...]:
+    """The part of ``route`` on the known edges after the junction, in driving order."""
+    return tuple(e for e in route if e in downstream_m)
+
+
+def shared_downstream_m(
+    route_a: Sequence[str], route_b: Sequence[str], downstream_m: Mapping[str, float]
+) -> float:
+    """Distance (m) after the junction over which two routes run on the same edges.
+
+    The shared stretch ends where one route leaves the other: at the start of the first edge not
+    common to both. Unknown routes (no edge after the junction known) count as running together
+    indefinitely (the caller caps the result at D2).
+    """
+    a = route_after_junction(route_a, downstream_m)
+    b = route_after_junction(route_b, downstream_m)
+    if not a or not b:
+        return float("inf")
+    common = 0
+    while common < len(a) and common < len(b) and a[common] == b[common]:
+        common += 1
+    if common == 0:
+        return 0.0
+    if common == len(a) == len(b):
+        return float("inf")
+    last_start = downstream_m[a[common - 1]]
+    later = [d for d in downstream_m.values() if d > last_start]
+    return min(later) if later else float("inf")
+
+
+def follow_saving_g(leader_route: Sequence[str], route: Sequence[str], settings: PairingSettings) -> float:
+    """ΔF2 (g, <= 0) of a member platooning behind a predecessor with ``leader_route``."""
+    shared = min(settings.d2_m, shared_downstream_m(leader_route, route, settings.downstream_m))
+    return -settings.eta * settings.theta_g_per_m * shared
+
+
+@dataclass(frozen=True, eq=False)
+class PairingGrid:
+    """The discretised problem the DP (and a brute-force check) solve.
+
+    ``single[i]``, ``lead[i]``, ``member[i]``: ΔF1 (g) of vehicle i passing at each grid time in that
+    role (+inf where not allowed); ``follow[i]``: ΔF2 of i behind i-1; ``ahead[i]``: members ahead.
+    """
+
+    times_s: np.ndarray
+    vehicle_ids: tuple[str, ...]
+    single: np.ndarray
+    lead: np.ndarray
+    member: np.ndarray
+    follow: np.ndarray
+    ahead: np.ndarray
+    gap_steps: int
+    anchored: bool = False
+
+
+def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: PairingSettings) -> PairingGrid:
+    """Order ``vehicles`` first-in-first-out and price every role at every grid time."""
+    anchors = [v for v in vehicles if v.passed_at_s is not None]
+    if len(anchors) > 1:
+        raise ValueError("at most one anchor (the last vehicle past the junction) per pairing")
+    movers = sorted(
+        (v for v in vehicles if v.passed_at_s is None),
+        key=lambda v: (v.table.baseline_duration_s, v.vehicle_id),
+    )
+    ordered = anchors + movers
+    step = settings.step_s
+    gap_steps = settings.gap_steps
+    start = anchors[0].passed_at_s if anchors else now_s + min(v.table.earliest_s for v in movers)
+    end = max([now_s + v.table.latest_s for v in movers] + [start])
+    end += (settings.max_platoon_size - 1) * settings.gap_s + step
+    times = start + step * np.arange(int(np.ceil((end - start) / step)) + 1)
+    n, g = len(ordered), len(times)
+    single = np.full((n, g), np.inf)
+    lead = np.full((n, g), np.inf)
+    member = np.full((n, g), np.inf)
+    for i, v in enumerate(ordered):
+        if v.passed_at_s is not None:
+            single[i, 0] = lead[i, 0] = 0.0
+            continue
+        rel = times - now_s
+        member[i] = v.table.delta_fuel_g(rel, tol_s=step / 2)
+        base = int(np.argmin(np.abs(rel - v.table.baseline_duration_s)))
+        single[i, base] = 0.0
+        lead[i] = np.where(rel >= v.table.baseline_duration_s - step / 2, member[i], np.inf)
+    follow = np.zeros(n)
+    for i in range(1, n):
+        follow[i] = follow_saving_g(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+    ahead = np.array([v.members_ahead for v in ordered], dtype=int)
+    return PairingGrid(
+        times,
+        tuple(v.vehicle_id for v in ordered),
+        single,
+        lead,
+        member,
+        follow,
+        ahead,
+        gap_steps,
+        bool(anchors),
+    )
+
+
+def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int, int]]:
+    """Exact DP over contiguous blocks; returns blocks as (first index, size, leader grid index).
+
+    ``best[j][t]``: least cost of placing vehicles 0..j-1 with vehicle j-1 passing at grid time t.
+    A block j..j+m-1 with leader at t puts member k at t + k·gap_steps; it may follow a placement
+    of 0..j-1 whose last passage is at or before t (prefix minimum of ``best[j]``).
+    """
+    n, g = grid.single.shape
+    gs = grid.gap_steps
+    best = np.full((n + 1, g), np.inf)
+    size_at = np.zeros((n + 1, g), dtype=int)
+    lead_at = np.zeros((n + 1, g), dtype=int)
+    prefix_arg = np.zeros((n + 1, g), dtype=int)
+    for j in range(n):
+        if j == 0:
+            avail = np.zeros(g)
+        else:
+            running = np.minimum.accumulate(best[j])
+            avail = running
+            idx = np.where(best[j] == running, np.arange(g), 0)
+            prefix_arg[j] = np.maximum.accumulate(idx)
+        if not np.isfinite(avail).any():
+            continue
+        block = np.zeros(g)
+        for m in range(1, max_platoon_size - int(grid.ahead[j]) + 1):
+            i = j + m - 1
+            if i >= n:
+                break
+            shift = (m - 1) * gs
+            if shift >= g:
+                break
+            if m == 1:
+                block = grid.single[j].copy()
+                lead_block = grid.lead[j].copy()
+            else:
+                add = np.full(g, np.inf)
+                add[: g - shift] = grid.member[i, shift:]
+                lead_block = lead_block + add + grid.follow[i]
+                block = lead_block
+            total = avail + block
+            cand = total[: g - shift]
+            target = best[j + m, shift:]
+            better = cand < target
+            if better.any():
+                pos = np.flatnonzero(better)
+                best[j + m, pos + shift] = cand[pos]
+                size_at[j + m, pos + shift] = m
+                lead_at[j + m, pos + shift] = pos
+    if not np.isfinite(best[n]).any():
+        raise InfeasiblePairing(f"no FIFO-feasible plan for {n} vehicles")
+    blocks: list[tuple[int, int, int]] = []
+    j, t = n, int(np.argmin(best[n]))
+    while j > 0:
+        m, lead_t = int(size_at[j, t]), int(lead_at[j, t])
+        blocks.append((j - m, m, lead_t))
+        j -= m
+        if j > 0:
+            t = int(prefix_arg[j, lead_t])
+    return blocks[::-1]
+
+
+def solve_pairing(
+    now_s: float, vehicles: Sequence[PairingVehicle], settings: PairingSettings
+) -> PairingResult:
+    """The optimal platoons and meeting times for ``vehicles`` approaching one junction at ``now_s``."""
+    if not [v for v in vehicles if v.passed_at_s is None]:
+        return PairingResult((), 0.0, 0.0, settings.step_s)
+    grid = build_grid(now_s, vehicles, settings)
+    blocks = solve_grid(grid, settings.max_platoon_size)
+    platoons = []
+    f1_total = f2_total = 0.0
+    for first, size, lead_t in blocks:
+        ids, times, f1, f2 = [], [], [], []
+        for k in range(size):
+            i, t = first + k, lead_t + k * grid.gap_steps
+            cost = grid.single[i, t] if size == 1 else (grid.lead[i, t] if k == 0 else grid.member[i, t])
+            ids.append(grid.vehicle_ids[i])
+            times.append(float(grid.times_s[t]))
+            f1.append(float(cost))
+            f2.append(float(grid.follow[i]) if k > 0 else 0.0)
+        f1_total += sum(f1)
+        f2_total += sum(f2)
+        platoons.append(
+            PlannedPlatoon(tuple(ids), tuple(times), tuple(f1), tuple(f2), grid.anchored and first == 0)
+        )
+    return PairingResult(tuple(platoons), f1_total, f2_total, settings.step_s)
