@@ -70,6 +70,7 @@ HEAVY_DIESEL_CLASSES = frozenset({"HDV", "Bus", "Coach"})
 #: vClass -> (mass_kg, width_m, height_m). SUMO's default frontSurfaceArea is width·height·π/4.
 VCLASS_DEFAULTS: dict[str, tuple[float, float, float]] = {
     "passenger": (1500.0, 1.8, 1.5),
+    "delivery": (5000.0, 2.16, 2.86),
     "truck": (4500.0, 2.4, 2.4),
     "trailer": (13000.0, 2.55, 4.0),
     "bus": (12000.0, 2.5, 3.4),
@@ -78,10 +79,12 @@ VCLASS_DEFAULTS: dict[str, tuple[float, float, float]] = {
 
 
 def default_vehicle_class(emission_class: str) -> str:
-    """SUMO vClass a vType of this emission class normally has: truck (HDV*), bus, coach, else passenger."""
+    """SUMO vClass a vType of this class usually has: truck (HDV*), bus, coach, delivery (LDV*), passenger."""
     name = emission_class.split("/", 1)[-1]
     if name.startswith("HDV"):
         return "truck"
+    if name.startswith("LDV"):
+        return "delivery"
     if name in ("Bus", "Coach"):
         return name.lower()
     return "passenger"
@@ -151,7 +154,7 @@ class FuelModel:
         """
         name = canonical_class(emission_class)
         table = _shipped_table()
-        model = table[name] if name in table else fit_from_emissions_map(name)
+        model = table[name] if name in table else _fitted(name)
         vclass = vehicle_class if vehicle_class is not None else default_vehicle_class(name)
         if vclass not in VCLASS_DEFAULTS:
             raise ConfigError("vehicle_class", f"{vclass!r} is not one of {', '.join(VCLASS_DEFAULTS)}")
@@ -184,8 +187,9 @@ class FuelModel:
         ``incl = −9.05337017·A/m − 0.00017774``;
         ``d(v) = min(0, incl·v + 1.066e−5·m − 0.38347107 − 20·incl − g·sin(slope))`` for
         v >= 10/3.6 m/s, and ``d(v) = v/(10/3.6) · d(10/3.6)`` below (m = mass, A = front surface area).
-        The constants were recovered from SUMO's source description and confirmed against
-        ``emissionsMap`` for five (mass, area) pairs; measured agreement: see ``models/README.md``.
+        Measured with ``emissionsMap`` (acceleration step 1e-6) for every shipped class at its default
+        vehicle and v = 0.5..35 m/s: SUMO's threshold lies within 1e-6 m/s² of this one everywhere
+        (the resolution of the measurement); see ``models/README.md``. Slope defaults to 0 (flat road).
         """
         v = _speeds(v_mps)
         incl = -9.05337017 * self.front_surface_area_m2 / self.mass_kg - 0.00017774
@@ -276,6 +280,11 @@ def canonical_class(emission_class: str) -> str:
         if cand.lower() == name.lower():
             return f"HBEFA3/{cand}"
     return f"HBEFA3/{name}"  # not in our list: emissionsMap decides
+
+
+@cache
+def _fitted(name: str) -> FuelModel:
+    return fit_from_emissions_map(name)
 
 
 @cache

@@ -224,6 +224,7 @@ def _bracket(name: str, vtype_file: Path, vtype: str, v: float, centre: float) -
         ("HBEFA3/HDV", 'vClass="truck"', {}),
         ("HBEFA3/PC_G_EU4", 'vClass="passenger"', {}),
         ("HBEFA3/Coach", 'vClass="coach"', {}),
+        ("HBEFA3/LDV_G_EU6", 'vClass="delivery"', {}),
         ("HBEFA3/HDV_D_EU6", 'vClass="truck" mass="20000"><param key="frontSurfaceArea" value="8"/></vType',
          {"mass_kg": 20000.0, "front_surface_area_m2": 8.0}),
     ],
