@@ -197,7 +197,7 @@ class FuelModel:
         offset = 1.066e-5 * self.mass_kg - 0.38347107 - 20.0 * incl - grad
         at_min = min(0.0, incl * SPEED_DCEL_MIN_MPS + offset)
         high = np.minimum(0.0, incl * v + offset)
-        return np.where(v < SPEED_DCEL_MIN_MPS, v / SPEED_DCEL_MIN_MPS * at_min, high)
+        return np.where(v < SPEED_DCEL_MIN_MPS, v / SPEED_DCEL_MIN_MPS * at_min, high)[()]
 
     def rate_mg_s(self, v_mps: ArrayLike, a_mps2: ArrayLike) -> np.ndarray:
         """Fuel rate in mg/s as SUMO reports it (``vehicle.getFuelConsumption``), numpy-vectorized.
@@ -210,7 +210,7 @@ class FuelModel:
         rate = np.maximum(self.rate_mg_s_raw(v, a), 0.0)
         if self.coasting_cut:
             coasting = (v > ZERO_SPEED_ACCURACY_MPS) & (a < self.coasting_decel_mps2(v))
-            rate = np.where(coasting, 0.0, rate)
+            rate = np.where(coasting, 0.0, rate)[()]
         return rate
 
     # ------------------------------------------------------------------ integrals
