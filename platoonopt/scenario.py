@@ -10,8 +10,6 @@ generated ``[corridor]`` (see :mod:`platoonopt.network`) or ``[network] net_file
 
 from __future__ import annotations
 
-import shutil
-import tempfile
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -19,10 +17,11 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from platoonopt import corridor as cr
 from platoonopt import demand as dm
 from platoonopt import network as nw
 from platoonopt.errors import ConfigError
-from platoonopt.layout import BuiltScenario, JunctionLayout
+from platoonopt.layout import BuiltScenario
 from platoonopt.params import RunParams
 from platoonopt.resources import scenarios_dir
 
@@ -63,7 +62,7 @@ class Scenario:
 
     name: str
     params: RunParams
-    network: nw.Corridor | NetFile
+    network: cr.Corridor | NetFile
     junctions: tuple[nw.JunctionSpec, ...]
     demand: DemandSpec
     source: Path | None = None
@@ -183,8 +182,8 @@ def _parse(data: dict[str, Any], path: Path) -> Scenario:
                 "junctions", "[[junctions]] go with [network] net_file; a corridor has corridor.junctions"
             )
         corridor = _parse_corridor(top.sub("corridor"))
-        network: nw.Corridor | NetFile = corridor
-        junctions = nw.corridor_junction_specs(corridor)
+        network: cr.Corridor | NetFile = corridor
+        junctions = cr.corridor_junction_specs(corridor)
     else:
         net = top.sub("network")
         net.only("net_file", "speed_limit_mps")
@@ -221,7 +220,7 @@ def _parse_params(top: _Table, junction_ids: tuple[str, ...]) -> RunParams:
         raise ConfigError(table.field(exc.field), exc.message) from None
 
 
-def _parse_corridor(t: _Table) -> nw.Corridor:
+def _parse_corridor(t: _Table) -> cr.Corridor:
     t.only("speed_limit_mps", "start_lanes", "start_node", "exit_m", "exit_beyond_d2_m", "junctions")
     if t.has("exit_m") and t.has("exit_beyond_d2_m"):
         t.fail("exit_m", "give exit_m or exit_beyond_d2_m, not both")
@@ -240,7 +239,7 @@ def _parse_corridor(t: _Table) -> nw.Corridor:
             "acceleration_lane_m",
         )
         junctions.append(
-            nw.CorridorJunction(
+            cr.CorridorJunction(
                 junction_id=j.get("id", str, f"J{len(junctions) + 1}"),
                 node=j.get("node", int, len(junctions) + 2),
                 upstream_m=j.lengths("upstream_m"),
@@ -254,7 +253,7 @@ def _parse_corridor(t: _Table) -> nw.Corridor:
             )
         )
     beyond = t.num("exit_beyond_d2_m", None, lo=1)
-    corridor = nw.Corridor(
+    corridor = cr.Corridor(
         junctions=tuple(junctions),
         speed_limit_mps=t.num("speed_limit_mps", 29.06, lo=0.1),
         start_lanes=t.get("start_lanes", int, 4, lo=1),
@@ -285,7 +284,7 @@ def _parse_junctions(top: _Table) -> tuple[nw.JunctionSpec, ...]:
     return tuple(specs)
 
 
-def _corridor_od_edges(c: nw.Corridor, labels: set[str], where: str) -> tuple[dict[str, str], dict[str, str]]:
+def _corridor_od_edges(c: cr.Corridor, labels: set[str], where: str) -> tuple[dict[str, str], dict[str, str]]:
     """Entry and exit edge of each O-D node of a corridor.
 
     Node ``n`` enters at the on-ramp of the junction at node ``n`` (the mainline start when ``n`` lies
@@ -295,7 +294,7 @@ def _corridor_od_edges(c: nw.Corridor, labels: set[str], where: str) -> tuple[di
     entering there.
     """
     first, last = c.junctions[0].node, c.junctions[-1].node
-    start, end = nw.corridor_endpoints(c)
+    start, end = cr.corridor_endpoints(c)
     by_node = {j.node: j.edge_ids() for j in c.junctions}
     origins, destinations = {}, {}
     for label in sorted(labels):
@@ -314,7 +313,7 @@ def _corridor_od_edges(c: nw.Corridor, labels: set[str], where: str) -> tuple[di
     return origins, destinations
 
 
-def _parse_demand(top: _Table, path: Path, network: nw.Corridor | NetFile) -> DemandSpec:
+def _parse_demand(top: _Table, path: Path, network: cr.Corridor | NetFile) -> DemandSpec:
     flows = []
     for f in top.items("flows"):
         f.only("from", "to", "route", "vph")
@@ -335,7 +334,7 @@ def _parse_demand(top: _Table, path: Path, network: nw.Corridor | NetFile) -> De
     od_file = (path.parent / d.get("od_file", str)).resolve()
     if not od_file.is_file():
         d.fail("od_file", f"no such file: {od_file}")
-    if isinstance(network, nw.Corridor):
+    if isinstance(network, cr.Corridor):
         if d.has("origins") or d.has("destinations"):
             d.fail("origins", "a corridor maps O-D nodes to its ramps itself")
         labels = {n for pair in dm.read_od_table(od_file).flows_vph for n in pair}
@@ -349,144 +348,16 @@ def _parse_demand(top: _Table, path: Path, network: nw.Corridor | NetFile) -> De
     return DemandSpec(od_file, MappingProxyType(origins), MappingProxyType(destinations), tuple(flows))
 
 
-# --------------------------------------------------------------------------------------- building
-
-
-def _demand_flows(scenario: Scenario, net: Any) -> tuple[dm.Flow, ...]:
-    spec = scenario.demand
-    name = scenario.source.name if scenario.source else scenario.name
-    flows: list[dm.Flow] = []
-    if spec.od_file is not None:
-        table = dm.read_od_table(spec.od_file)
-        if scenario.params.duration_s > table.span_s:
-            raise ConfigError(
-                "duration_s",
-                f"{scenario.params.duration_s:g} s exceeds the O-D table's "
-                f"{table.span_s:g} s ({spec.od_file.name})",
-            )
-        routes = {}
-        for o, d in table.flows_vph:
-            if o in spec.origins and d in spec.destinations:
-                routes[(o, d)] = nw.route_edges(
-                    net, spec.origins[o], spec.destinations[d], f"{name}: demand O-D {o}-{d}"
-                )
-        flows.extend(dm.od_flows(table, routes))
-    for k, f in enumerate(spec.flows):
-        key = f"{name}: flows[{k}]"
-        if f.route:
-            route = nw.check_route(net, f.route, key)
-        else:
-            route = nw.route_edges(net, f.from_edge, f.to_edge, key)
-        flows.append(dm.Flow(f"f{k}", route, (f.vph,)))
-    return tuple(flows)
-
-
-def _speed_limit_mps(scenario: Scenario, net: Any) -> float:
-    if isinstance(scenario.network, nw.Corridor):
-        return scenario.network.speed_limit_mps
-    if scenario.network.speed_limit_mps is not None:
-        return scenario.network.speed_limit_mps
-    return max(net.getEdge(j.main_edge).getSpeed() for j in scenario.junctions)
-
-
-def sumocfg_xml(stem: str, params: RunParams, seed: int, emissions_output: bool) -> str:
-    """A configuration plain ``sumo -c`` runs; with ``emissions_output`` it also writes tripinfo
-    with every vehicle's fuel (unfinished vehicles included) for cross-checks."""
-    extra = ""
-    if emissions_output:
-        extra = (
-            "    <output>\n"
-            f'        <tripinfo-output value="{stem}.tripinfo.xml"/>\n'
-            '        <tripinfo-output.write-unfinished value="true"/>\n'
-            "    </output>\n"
-            "    <emissions>\n"
-            '        <device.emissions.probability value="1"/>\n'
-            "    </emissions>\n"
-        )
-    return (
-        '<?xml version="1.0" encoding="UTF-8"?>\n<configuration>\n'
-        "    <input>\n"
-        f'        <net-file value="{stem}.net.xml"/>\n'
-        f'        <route-files value="{stem}.rou.xml"/>\n'
-        f'        <additional-files value="{stem}.add.xml"/>\n'
-        "    </input>\n"
-        "    <time>\n"
-        '        <begin value="0"/>\n'
-        f'        <end value="{params.duration_s:g}"/>\n'
-        f'        <step-length value="{params.step_length_s:g}"/>\n'
-        "    </time>\n"
-        f"{extra}"
-        "    <random_number>\n"
-        f'        <seed value="{seed}"/>\n'
-        "    </random_number>\n"
-        "</configuration>\n"
-    )
-
-
 def build_scenario(
     scenario: Scenario, out_dir: str | Path, *, seed: int = 0, emissions_output: bool = False
 ) -> BuiltScenario:
     """Write net, routes, detectors and a ``.sumocfg`` for ``scenario`` into ``out_dir``.
 
-    Everything is written to a temporary folder next to ``out_dir`` and moved into place at the end,
-    so an error leaves no partial output. Returns the files and every junction's layout.
+    ``seed`` drives the departures and SUMO's own random numbers. With ``emissions_output`` the
+    configuration also writes a tripinfo file with every vehicle's fuel (for cross-checks). Files go
+    to a temporary folder next to ``out_dir`` and are moved into place at the end, so an error leaves
+    no partial output. Returns the files and every junction's layout.
     """
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError("seed", f"must be a non-negative integer, got {seed!r}")
-    out = Path(out_dir).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    params = scenario.params
-    stem = scenario.name
-    where = scenario.source.name if scenario.source else scenario.name
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
-        net_tmp = tmp / f"{stem}.net.xml"
-        if isinstance(scenario.network, nw.Corridor):
-            shutil.copyfile(nw.compile_network(nw.corridor_plain_xml(scenario.network, params.d2_m)), net_tmp)
-        else:
-            shutil.copyfile(scenario.network.path, net_tmp)
-        net = nw.read_network(net_tmp)
-        layouts: list[JunctionLayout] = []
-        placements: list[nw.DetectorPlacement] = []
-        for k, spec in enumerate(scenario.junctions):
-            prefix = f"{where}: junctions[{k}] ({spec.junction_id})."
-            layout, dets = nw.resolve_junction(
-                net, spec, params.d1_m, params.d2_m, params.threshold_for(spec.junction_id), prefix
-            )
-            layouts.append(layout)
-            placements.extend(dets)
-        departures, routes = dm.generate_departures(_demand_flows(scenario, net), params, seed)
-        (tmp / f"{stem}.rou.xml").write_text(
-            dm.routes_xml(departures, routes, params, _speed_limit_mps(scenario, net))
-        )
-        (tmp / f"{stem}.add.xml").write_text(nw.detectors_xml(placements))
-        (tmp / f"{stem}.sumocfg").write_text(sumocfg_xml(stem, params, seed, emissions_output))
-        _move_into(tmp, out)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    return BuiltScenario(
-        name=scenario.name,
-        directory=out,
-        net_file=out / f"{stem}.net.xml",
-        route_file=out / f"{stem}.rou.xml",
-        additional_file=out / f"{stem}.add.xml",
-        sumocfg_file=out / f"{stem}.sumocfg",
-        junctions=tuple(layouts),
-        cav_type_id=dm.CAV_TYPE_ID,
-        cacc_type_id=dm.CACC_TYPE_ID,
-        background_type_ids=(dm.BACKGROUND_TYPE_ID,),
-        seed=seed,
-        duration_s=params.duration_s,
-        step_length_s=params.step_length_s,
-    )
+    from platoonopt.build import build
 
-
-def _move_into(tmp: Path, out: Path) -> None:
-    """Move the finished files from ``tmp`` into ``out`` (renaming the folder when ``out`` is new)."""
-    if not out.exists():
-        tmp.rename(out)
-        return
-    if not out.is_dir():
-        raise ConfigError("out", f"{out} exists and is not a folder")
-    for item in sorted(tmp.iterdir()):
-        item.replace(out / item.name)
+    return build(scenario, out_dir, seed=seed, emissions_output=emissions_output)

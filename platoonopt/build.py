@@ -1,0 +1,162 @@
+"""Building a :class:`~platoonopt.scenario.Scenario` into the SUMO files ``sumo -c`` and the executor run.
+
+Writes ``<name>.net.xml`` (compiled and cached for generated corridors, copied otherwise),
+``<name>.rou.xml`` (vTypes, routes, seeded vehicles), ``<name>.add.xml`` (one induction loop per lane
+D1 upstream on both approaches of every junction) and ``<name>.sumocfg``, and returns the
+:class:`~platoonopt.layout.BuiltScenario` with every junction's zones.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from platoonopt import corridor as cr
+from platoonopt import demand as dm
+from platoonopt import network as nw
+from platoonopt.errors import ConfigError
+from platoonopt.layout import BuiltScenario, JunctionLayout
+from platoonopt.params import RunParams
+from platoonopt.scenario import Scenario
+
+
+def _demand_flows(scenario: Scenario, net: Any) -> tuple[dm.Flow, ...]:
+    spec = scenario.demand
+    name = scenario.source.name if scenario.source else scenario.name
+    flows: list[dm.Flow] = []
+    if spec.od_file is not None:
+        table = dm.read_od_table(spec.od_file)
+        if scenario.params.duration_s > table.span_s:
+            raise ConfigError(
+                "duration_s",
+                f"{scenario.params.duration_s:g} s exceeds the O-D table's "
+                f"{table.span_s:g} s ({spec.od_file.name})",
+            )
+        routes = {}
+        for o, d in table.flows_vph:
+            if o in spec.origins and d in spec.destinations:
+                routes[(o, d)] = nw.route_edges(
+                    net, spec.origins[o], spec.destinations[d], f"{name}: demand O-D {o}-{d}"
+                )
+        flows.extend(dm.od_flows(table, routes))
+    for k, f in enumerate(spec.flows):
+        key = f"{name}: flows[{k}]"
+        if f.route:
+            route = nw.check_route(net, f.route, key)
+        else:
+            route = nw.route_edges(net, f.from_edge, f.to_edge, key)
+        flows.append(dm.Flow(f"f{k}", route, (f.vph,)))
+    return tuple(flows)
+
+
+def _speed_limit_mps(scenario: Scenario, net: Any) -> float:
+    if isinstance(scenario.network, cr.Corridor):
+        return scenario.network.speed_limit_mps
+    if scenario.network.speed_limit_mps is not None:
+        return scenario.network.speed_limit_mps
+    return max(net.getEdge(j.main_edge).getSpeed() for j in scenario.junctions)
+
+
+def sumocfg_xml(stem: str, params: RunParams, seed: int, emissions_output: bool) -> str:
+    """A configuration plain ``sumo -c`` runs; with ``emissions_output`` it also writes tripinfo
+    with every vehicle's fuel (unfinished vehicles included) for cross-checks."""
+    extra = ""
+    if emissions_output:
+        extra = (
+            "    <output>\n"
+            f'        <tripinfo-output value="{stem}.tripinfo.xml"/>\n'
+            '        <tripinfo-output.write-unfinished value="true"/>\n'
+            "    </output>\n"
+            "    <emissions>\n"
+            '        <device.emissions.probability value="1"/>\n'
+            "    </emissions>\n"
+        )
+    return (
+        '<?xml version="1.0" encoding="UTF-8"?>\n<configuration>\n'
+        "    <input>\n"
+        f'        <net-file value="{stem}.net.xml"/>\n'
+        f'        <route-files value="{stem}.rou.xml"/>\n'
+        f'        <additional-files value="{stem}.add.xml"/>\n'
+        "    </input>\n"
+        "    <time>\n"
+        '        <begin value="0"/>\n'
+        f'        <end value="{params.duration_s:g}"/>\n'
+        f'        <step-length value="{params.step_length_s:g}"/>\n'
+        "    </time>\n"
+        f"{extra}"
+        "    <random_number>\n"
+        f'        <seed value="{seed}"/>\n'
+        "    </random_number>\n"
+        "</configuration>\n"
+    )
+
+
+def build(
+    scenario: Scenario, out_dir: str | Path, *, seed: int = 0, emissions_output: bool = False
+) -> BuiltScenario:
+    """Write net, routes, detectors and a ``.sumocfg`` for ``scenario`` into ``out_dir``.
+
+    Everything is written to a temporary folder next to ``out_dir`` and moved into place at the end,
+    so an error leaves no partial output. Returns the files and every junction's layout.
+    """
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError("seed", f"must be a non-negative integer, got {seed!r}")
+    out = Path(out_dir).resolve()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    params = scenario.params
+    stem = scenario.name
+    where = scenario.source.name if scenario.source else scenario.name
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        net_tmp = tmp / f"{stem}.net.xml"
+        if isinstance(scenario.network, cr.Corridor):
+            shutil.copyfile(nw.compile_network(cr.corridor_plain_xml(scenario.network, params.d2_m)), net_tmp)
+        else:
+            shutil.copyfile(scenario.network.path, net_tmp)
+        net = nw.read_network(net_tmp)
+        layouts: list[JunctionLayout] = []
+        placements: list[nw.DetectorPlacement] = []
+        for k, spec in enumerate(scenario.junctions):
+            prefix = f"{where}: junctions[{k}] ({spec.junction_id})."
+            layout, dets = nw.resolve_junction(
+                net, spec, params.d1_m, params.d2_m, params.threshold_for(spec.junction_id), prefix
+            )
+            layouts.append(layout)
+            placements.extend(dets)
+        departures, routes = dm.generate_departures(_demand_flows(scenario, net), params, seed)
+        (tmp / f"{stem}.rou.xml").write_text(
+            dm.routes_xml(departures, routes, params, _speed_limit_mps(scenario, net))
+        )
+        (tmp / f"{stem}.add.xml").write_text(nw.detectors_xml(placements))
+        (tmp / f"{stem}.sumocfg").write_text(sumocfg_xml(stem, params, seed, emissions_output))
+        _move_into(tmp, out)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return BuiltScenario(
+        name=scenario.name,
+        directory=out,
+        net_file=out / f"{stem}.net.xml",
+        route_file=out / f"{stem}.rou.xml",
+        additional_file=out / f"{stem}.add.xml",
+        sumocfg_file=out / f"{stem}.sumocfg",
+        junctions=tuple(layouts),
+        cav_type_id=dm.CAV_TYPE_ID,
+        cacc_type_id=dm.CACC_TYPE_ID,
+        background_type_ids=(dm.BACKGROUND_TYPE_ID,),
+        seed=seed,
+        duration_s=params.duration_s,
+        step_length_s=params.step_length_s,
+    )
+
+
+def _move_into(tmp: Path, out: Path) -> None:
+    """Move the finished files from ``tmp`` into ``out`` (renaming the folder when ``out`` is new)."""
+    if not out.exists():
+        tmp.rename(out)
+        return
+    if not out.is_dir():
+        raise ConfigError("out", f"{out} exists and is not a folder")
+    for item in sorted(tmp.iterdir()):
+        item.replace(out / item.name)
