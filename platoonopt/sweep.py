@@ -182,9 +182,9 @@ def plan_sweep(
     from platoonopt.scenario import load_scenario
 
     scenario_ref = _scenario_ref(scenario)
-    fingerprint = _scenario_fingerprint(scenario_ref)
     base_overrides = {str(k): _jsonable(v) for k, v in (overrides or {}).items()}
     load_scenario(scenario_ref, base_overrides)
+    fingerprint = _scenario_fingerprint(scenario_ref)
     seed_list = _seed_list(seeds)
     checked_controllers: set[str] = set()
     specs: list[RunSpec] = []
@@ -275,17 +275,19 @@ def _scenario_ref(scenario: str | os.PathLike[str]) -> str:
 
 
 def _scenario_fingerprint(scenario_ref: str) -> str:
-    """Name plus a hash of the scenario's definition file, so editing the file invalidates old runs."""
-    path = Path(scenario_ref)
-    if not path.is_file():
-        from platoonopt.resources import scenarios_dir
+    """Name plus a hash of the files defining the scenario (definition, O-D table, network file), so
+    that editing one of them gives new run ids instead of reusing stale runs."""
+    from platoonopt.scenario import NetFile, load_scenario
 
-        candidates = sorted(scenarios_dir().glob(f"{scenario_ref}.*")) + sorted(
-            scenarios_dir().glob(f"{scenario_ref}/*.toml")
-        )
-        path = candidates[0] if candidates else path
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()[:16] if path.is_file() else "-"
-    return f"{scenario_ref}@{digest}"
+    scenario = load_scenario(scenario_ref)
+    paths = [scenario.source, scenario.demand.od_file]
+    if isinstance(scenario.network, NetFile):
+        paths.append(scenario.network.path)
+    digest = hashlib.sha256()
+    for path in paths:
+        if path is not None and Path(path).is_file():
+            digest.update(Path(path).read_bytes())
+    return f"{scenario_ref}@{digest.hexdigest()[:16]}"
 
 
 def _jsonable(value: Any) -> Any:

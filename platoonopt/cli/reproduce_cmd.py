@@ -1,0 +1,53 @@
+"""``platoonopt reproduce``: the paper's experiments, figures and a findings report."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "reproduce",
+        help="rerun the paper's experiments (Figs. 3-6) and write figures and a findings report",
+        description=(
+            "Run the paper's evaluation (Fig. 3, 4a, 4b, 5, 6; at least 3 seeds each) as resumable sweeps "
+            "under OUT/sweeps/, draw each figure as OUT/<fig>.png and .svg, and write OUT/report.md: each "
+            "finding of the paper, ours beside it, and whether it reproduced. --quick finishes in about 10 "
+            "minutes on 2 cores; the full run states its expected time before it starts."
+        ),
+    )
+    parser.add_argument("--quick", action="store_true", help="fewer points and shorter simulations")
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, metavar="K", help="local processes at once (default: CPU count)")
+    where.add_argument("--dask", metavar="ADDRESS", help="run on the dask.distributed scheduler at ADDRESS")
+    parser.add_argument("--seeds", type=int, default=3, metavar="N", help="seeds per point (at least 3)")
+    parser.add_argument("--only", metavar="FIGS", help="comma-separated subset: fig3,fig4a,fig4b,fig5,fig6")
+    parser.add_argument("--estimate", action="store_true", help="only print the expected wall time")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+    parser.add_argument("--out", required=True, metavar="DIR", help="output folder (reused to resume)")
+    parser.set_defaults(func=handle)
+
+
+def handle(args: argparse.Namespace) -> int:
+    from platoonopt.errors import ConfigError
+    from platoonopt.reproduce import reproduce
+
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError("--workers", f"must be at least 1, got {args.workers}")
+    only = [k.strip() for k in args.only.split(",") if k.strip()] if args.only else None
+    result = reproduce(
+        args.out,
+        quick=args.quick,
+        workers=args.workers,
+        dask=args.dask,
+        seeds=args.seeds,
+        only=only,
+        progress=not args.quiet,
+        estimate_only=args.estimate,
+    )
+    if args.estimate:
+        return 0
+    for f in result.findings:
+        print(f"[{f.verdict:>6}] {f.figure}: {f.claim}")
+    print(result.report_path)
+    return 0

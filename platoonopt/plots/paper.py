@@ -1,0 +1,197 @@
+"""The paper's evaluation figures (Figs. 3-6) drawn from reproduction sweeps.
+
+Every curve is the mean over seeds with the min-max range across seeds shaded (error bars where a
+band cannot be drawn). Each function takes the experiment's results table and returns a
+:class:`matplotlib.figure.Figure`; :func:`platoonopt.plots.sweep.save_figure` writes it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from platoonopt.findings import FUEL, J3, J4, PAPER_FIG5_MIN, THR, fig3_analytic
+from platoonopt.params import RunParams
+from platoonopt.plots.sweep import ok_runs, plot_heatmap, plot_sweep
+from platoonopt.report import paired_change, seed_means
+
+SPREAD_NOTE = "lines: mean over seeds; bands: min-max across seeds"
+
+
+def _threshold_runs(table: pd.DataFrame) -> pd.DataFrame:
+    return ok_runs(table[table["controller"].astype(str) == "threshold"])
+
+
+def fig3(table: pd.DataFrame, params: RunParams | None = None) -> Figure:
+    """Total fuel against the threshold, one panel per D2, with the analytic ΔTC overlaid.
+
+    Dashed: the simulated mean at threshold 0 plus N·E[ΔTC](r) (see
+    :func:`platoonopt.findings.fig3_analytic`); dotted vertical: the analytic optimal threshold;
+    grey, right axis: the pair ΔTC(h) of eq. ``Eq:final_fuel_consumption`` ("paper" and "complete").
+    """
+    data = _threshold_runs(table)
+    d2s = sorted(data["d2_m"].unique())
+    cols = 2 if len(d2s) > 1 else 1
+    rows = int(np.ceil(len(d2s) / cols)) or 1
+    fig = Figure(figsize=(6.0 * cols, 4.0 * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, squeeze=False).ravel()
+    grid = np.sort(data[THR].unique()) if len(data) else np.array([])
+    fine = np.linspace(grid.min(), grid.max(), 26) if len(grid) > 1 else grid
+    model = fig3_analytic(data, params, fine) if params is not None and len(data) else pd.DataFrame()
+    for ax, d2 in zip(axes, d2s, strict=False):
+        part = data[data["d2_m"] == d2].drop(columns=["d2_m"])
+        plot_sweep(part, THR, FUEL, ax=ax, label="simulated (SUMO)")
+        if len(model):
+            base = seed_means(part, [THR], FUEL)
+            ref = (
+                float(base.loc[np.isclose(base[THR], 0.0), "mean"].iloc[0])
+                if (base[THR] == 0).any()
+                else None
+            )
+            m = model[model["d2_m"] == d2]
+            if ref is not None:
+                ax.plot(m[THR], ref + m["predicted_change_g"], "k--", lw=1.2, label="analytic: N·E[ΔTC](r)")
+            ax.axvline(
+                float(m["optimal_threshold_s"].iloc[0]),
+                color="k",
+                ls=":",
+                lw=1,
+                label="analytic optimal threshold",
+            )
+            _pair_overlay(ax, params, float(d2), fine)
+        ax.set_title(f"D2 = {d2:g} m")
+        ax.set_xlabel("threshold r (s)")
+        ax.set_ylabel("total fuel (g)")
+        ax.legend(fontsize="x-small", loc="best")
+    for ax in axes[len(d2s) :]:
+        ax.set_visible(False)
+    fig.suptitle(
+        f"Fig. 3: effect of the cruising distance D2 (single junction). {SPREAD_NOTE}", fontsize="medium"
+    )
+    return fig
+
+
+def _pair_overlay(ax, params: RunParams, d2_m: float, h_s: np.ndarray) -> None:
+    from platoonopt.analysis import delta_tc_g
+    from platoonopt.fuel import FuelModel
+
+    fuel = FuelModel.from_sumo(params.cav_emission_class)
+    right = ax.twinx()
+    for variant, style in (("paper", ":"), ("complete", "-")):
+        tc = delta_tc_g(
+            h_s,
+            fuel,
+            params.d1_m,
+            d2_m,
+            params.v0_mps,
+            params.v_cap_mps,
+            params.eta,
+            variant=variant,
+            accel_mps2=params.accel_mps2,
+            decel_mps2=params.decel_mps2,
+            gap_s=params.platoon_gap_s,
+        )
+        right.plot(h_s, tc, color="0.55", ls=style, lw=1, label=f"pair ΔTC(h), {variant}")
+    right.axhline(0.0, color="0.75", lw=0.8)
+    right.set_ylabel("pair ΔTC at headway h (g per follower)", color="0.4", fontsize="small")
+    right.tick_params(axis="y", colors="0.4", labelsize="small")
+    right.legend(fontsize="x-small", loc="lower right")
+
+
+def fig4a(table: pd.DataFrame) -> Figure:
+    """Total fuel and platoons formed against the threshold (all 5 junctions), per D1; dashed: none."""
+    data = _threshold_runs(table)
+    none = ok_runs(table[table["controller"].astype(str) == "none"])
+    fig = Figure(figsize=(12, 4.4), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    plot_sweep(data, THR, FUEL, hue="d1_m", ax=left, hue_format="D1 = {value} m")
+    for (d1, part), line in zip(none.groupby("d1_m"), left.get_lines(), strict=False):
+        mean, lo, hi = part[FUEL].mean(), part[FUEL].min(), part[FUEL].max()
+        left.axhline(mean, color=line.get_color(), ls="--", lw=1, label=f"no platooning, D1 = {d1:g} m")
+        left.axhspan(lo, hi, color=line.get_color(), alpha=0.08)
+    left.set_xlabel("threshold r at every junction (s)")
+    left.set_ylabel("total fuel (g)")
+    left.legend(fontsize="x-small")
+    if "platoons_formed" in data.columns:
+        plot_sweep(data, THR, "platoons_formed", hue="d1_m", ax=right, hue_format="D1 = {value} m")
+        right.set_xlabel("threshold r at every junction (s)")
+        right.set_ylabel("platoons formed")
+    fig.suptitle(f"Fig. 4a: effect of the coordination distance D1 (I-210). {SPREAD_NOTE}", fontsize="medium")
+    return fig
+
+
+def fig4b(table: pd.DataFrame) -> Figure:
+    """Fuel times the CAV share (the paper's normalization) and the saving vs threshold 0, per share."""
+    data = _threshold_runs(table).copy()
+    data["fuel_times_share_g"] = data[FUEL] * data["cav_ratio"]
+    fig = Figure(figsize=(12, 4.4), layout="constrained")
+    left, right = fig.subplots(1, 2)
+    plot_sweep(data, THR, "fuel_times_share_g", hue="cav_ratio", ax=left, hue_format="CAV share {value}")
+    left.set_xlabel("threshold r at every junction (s)")
+    left.set_ylabel("total fuel × CAV share (g)")
+    change = paired_change(data, FUEL)
+    change["saving_pct"] = -change[f"d_{FUEL}"] / (change[FUEL] - change[f"d_{FUEL}"]) * 100
+    plot_sweep(change, THR, "saving_pct", hue="cav_ratio", ax=right, hue_format="CAV share {value}")
+    right.set_xlabel("threshold r at every junction (s)")
+    right.set_ylabel("fuel saved vs threshold 0, same seed (%)")
+    fig.suptitle(f"Fig. 4b: effect of the CAV share, D1 = 1000 m (I-210). {SPREAD_NOTE}", fontsize="medium")
+    return fig
+
+
+def fig5(table: pd.DataFrame) -> Figure:
+    """Heat map of mean total fuel over the thresholds at junctions 3 and 4; minimum outlined red,
+    the paper's minimum (10 s, 15 s) marked with a white star."""
+    fig = Figure(figsize=(7.2, 5.6), layout="constrained")
+    ax = fig.add_subplot()
+    data = ok_runs(table)
+    plot_heatmap(data, J4, J3, FUEL, ax=ax)
+    cols = sorted(data[J4].unique())
+    rows = sorted(data[J3].unique())
+    if PAPER_FIG5_MIN[1] in cols and PAPER_FIG5_MIN[0] in rows:
+        ax.plot(
+            cols.index(PAPER_FIG5_MIN[1]),
+            rows.index(PAPER_FIG5_MIN[0]),
+            marker="*",
+            ms=16,
+            color="white",
+            markeredgecolor="black",
+            ls="none",
+            label="paper's minimum (J3 10 s, J4 15 s)",
+        )
+        ax.legend(fontsize="x-small", loc="upper right")
+    ax.set_xlabel("threshold at junction 4 (s)")
+    ax.set_ylabel("threshold at junction 3 (s)")
+    fig.suptitle(f"Fig. 5: thresholds at J3 and J4, others 20 s (I-210); {ax.get_title()}", fontsize="medium")
+    ax.set_title("")
+    return fig
+
+
+def fig6(table: pd.DataFrame) -> Figure:
+    """Per duration: change of total fuel vs threshold 0 against the threshold, per background share;
+    and the zone changes ΔF1, ΔF2 at the largest threshold against the background share."""
+    data = _threshold_runs(table)
+    durations = sorted(data["duration_s"].unique())
+    fig = Figure(figsize=(12, 4.2 * max(len(durations), 1)), layout="constrained")
+    axes = fig.subplots(max(len(durations), 1), 2, squeeze=False)
+    for (left, right), duration in zip(axes, durations, strict=False):
+        part = data[data["duration_s"] == duration].drop(columns=["duration_s"])
+        change = paired_change(part, FUEL)
+        plot_sweep(change, THR, f"d_{FUEL}", hue="background_ratio", ax=left, hue_format="background {value}")
+        left.axhline(0.0, color="0.6", lw=0.8)
+        left.set_xlabel("threshold r at every junction (s)")
+        left.set_ylabel("total fuel minus threshold 0, same seed (g)")
+        left.set_title(f"simulated {duration:g} s")
+        top = float(part[THR].max())
+        for column, label in (("fuel_d1_g", "ΔF1 (D1 zones)"), ("fuel_d2_g", "ΔF2 (D2 zones)")):
+            if column not in part.columns:
+                continue
+            zone = paired_change(part, column)
+            zone = zone[np.isclose(zone[THR], top)].drop(columns=[THR])
+            plot_sweep(zone, "background_ratio", f"d_{column}", ax=right, label=label)
+        right.axhline(0.0, color="0.6", lw=0.8)
+        right.set_xlabel("background share")
+        right.set_ylabel(f"zone fuel at r = {top:g} s minus r = 0 (g)")
+        right.set_title(f"simulated {duration:g} s")
+    fig.suptitle(f"Fig. 6: effect of background traffic (I-210). {SPREAD_NOTE}", fontsize="medium")
+    return fig

@@ -1,0 +1,384 @@
+"""Reproduce the paper's evaluation (Figs. 3, 4a, 4b, 5, 6): sweeps, figures and a findings report.
+
+Each figure is one :class:`Experiment`, run as a resumable :func:`platoonopt.sweep.sweep` into
+``OUT/sweeps/<key>/`` (an interrupted reproduction continues where it stopped), drawn by
+:mod:`platoonopt.plots.paper` as PNG and SVG, and checked by :mod:`platoonopt.findings`. The
+report ``OUT/report.md`` states each finding of the paper, ours beside it, and whether it
+reproduced. ``quick`` uses fewer points and shorter simulations (about 10 minutes on 2 cores);
+the full run first times one short pilot run per scenario and states its expected duration.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import sys
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, TextIO
+
+import pandas as pd
+
+from platoonopt.errors import ConfigError
+
+T_FULL = (0, 5, 10, 15, 20, 25)
+T_QUICK = (0, 10, 20)
+THREE_HOURS_S = 3 * 3600.0
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """One figure's sweep: the scenario, grids (their union), fixed parameters and seeds."""
+
+    key: str
+    title: str
+    scenario: str
+    grids: tuple[Mapping[str, tuple[Any, ...]], ...]
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+    seeds: int = 3
+    description: str = ""
+
+
+def experiments(quick: bool = False, seeds: int = 3) -> tuple[Experiment, ...]:
+    """The paper's experiments; ``quick`` keeps every figure but with fewer points and shorter runs."""
+    if seeds < 3:
+        raise ConfigError("seeds", f"the reproduction uses at least 3 seeds, got {seeds}")
+    thr = T_QUICK if quick else T_FULL
+    i210_s = 1200.0 if quick else THREE_HOURS_S
+    d2s = (500, 1000, 3000, 5000)
+    ctl = {"controller": ("threshold",)}
+    return (
+        Experiment(
+            "fig3",
+            "Fig. 3: threshold at one junction for four cruising distances D2",
+            "single-junction",
+            ({**ctl, "d2_m": d2s, "threshold_s": T_FULL},),
+            {"duration_s": 900.0 if quick else 3600.0},
+            seeds,
+            "Single junction (I-210 node-2 demand, CAV share 0.1, D1 = 1000 m); total fuel of all trucks "
+            "against the threshold r, one panel per D2.",
+        ),
+        Experiment(
+            "fig4a",
+            "Fig. 4a: the same threshold at all five junctions, three D1, against no platooning",
+            "i210",
+            (
+                {**ctl, "d1_m": (500, 1000, 1500), "threshold_s": thr},
+                {"controller": ("none",), "d1_m": (500, 1000, 1500)},
+            ),
+            {"duration_s": i210_s},
+            seeds,
+            "I-210 with the same threshold at J1-J5 and D1 in {500, 1000, 1500} m; dashed lines: no "
+            "platooning.",
+        ),
+        Experiment(
+            "fig4b",
+            "Fig. 4b: CAV share at D1 = 1000 m (fuel times share, as the paper normalizes)",
+            "i210",
+            (
+                {
+                    **ctl,
+                    "cav_ratio": (0.05, 0.1, 0.2) if quick else (0.05, 0.1, 0.15, 0.2),
+                    "threshold_s": thr,
+                },
+            ),
+            {"duration_s": i210_s, "d1_m": 1000.0},
+            seeds,
+            "I-210, D1 = 1000 m, the same threshold at J1-J5, for several CAV shares of every O-D flow.",
+        ),
+        Experiment(
+            "fig5",
+            "Fig. 5: thresholds at junctions 3 and 4 from 5 to 25 s, the others at 20 s",
+            "i210",
+            (
+                {
+                    **ctl,
+                    "threshold_s.J3": (5, 15, 25) if quick else (5, 10, 15, 20, 25),
+                    "threshold_s.J4": (5, 15, 25) if quick else (5, 10, 15, 20, 25),
+                },
+            ),
+            {"duration_s": i210_s, "threshold_s": 20.0},
+            seeds,
+            "I-210, thresholds at J1, J2 and J5 fixed at 20 s; mean total fuel per (J3, J4) pair.",
+        ),
+        Experiment(
+            "fig6",
+            "Fig. 6: background traffic share 0-0.9 at 1000 s and over 3 hours",
+            "i210",
+            (
+                {
+                    **ctl,
+                    "duration_s": (1000.0,) if quick else (1000.0, THREE_HOURS_S),
+                    "background_ratio": (0.0, 0.1, 0.5, 0.9) if quick else tuple(i / 10 for i in range(10)),
+                    "threshold_s": thr,
+                },
+            ),
+            {"cav_ratio": 0.1},
+            seeds,
+            "I-210, CAV share 0.1 plus background passenger cars as a share of every O-D flow; change of "
+            "total fuel against threshold 0 with the same seed (the same demand).",
+        ),
+    )
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """What a reproduction produced: per-experiment tables, the findings and the files written."""
+
+    tables: Mapping[str, pd.DataFrame]
+    findings: tuple[Any, ...]
+    report_path: Path
+    figures: tuple[Path, ...]
+    wall_time_s: float
+
+
+def select(exps: Sequence[Experiment], only: Sequence[str] | None) -> tuple[Experiment, ...]:
+    if not only:
+        return tuple(exps)
+    keys = [e.key for e in exps]
+    unknown = [k for k in only if k not in keys]
+    if unknown:
+        raise ConfigError("--only", f"unknown experiment {unknown[0]!r}; known: {', '.join(keys)}")
+    return tuple(e for e in exps if e.key in only)
+
+
+def plan(exps: Sequence[Experiment], out: Path) -> dict[str, tuple[Any, ...]]:
+    """The run specs of each experiment (validates every grid before anything runs)."""
+    from platoonopt.sweep import plan_sweep
+
+    return {e.key: plan_sweep(e.scenario, list(e.grids), seeds=e.seeds, overrides=e.overrides) for e in exps}
+
+
+def estimate_s(
+    specs: Mapping[str, Sequence[Any]],
+    out: Path,
+    workers: int,
+    *,
+    stream: TextIO | None = None,
+    pilot_s: float = 600.0,
+) -> float:
+    """Expected wall time (s) of the runs not yet saved under ``out``, from timed pilot runs.
+
+    One pilot per scenario (CAVs only, ``pilot_s`` simulated) and one with the largest background
+    share planned give a cost model wall = startup + duration·(a + b·(cav + background share));
+    the total is summed over the missing runs and divided by ``workers``.
+    """
+    from platoonopt.sweep import sweep
+    from platoonopt.sweep_store import SweepStore
+
+    missing = []
+    for key, runs in specs.items():
+        saved = (
+            SweepStore(out / "sweeps" / key).load_records()
+            if (out / "sweeps" / key / "runs").is_dir()
+            else {}
+        )
+        missing += [s for s in runs if s.run_id not in saved]
+    if not missing:
+        return 0.0
+    models: dict[str, tuple[float, float, float]] = {}
+    for scenario in sorted({s.scenario for s in missing}):
+        bg_max = max(
+            float(dict(s.point).get("background_ratio", 0.0)) for s in missing if s.scenario == scenario
+        )
+        grid = {"background_ratio": (0.0, bg_max)} if bg_max > 0 else None
+        table = sweep(
+            scenario,
+            grid,
+            seeds=1,
+            controller="threshold",
+            overrides={"duration_s": pilot_s},
+            workers=1,
+            out=out / "pilot" / scenario,
+        )
+        ok = table[table["status"] == "ok"]
+        if ok.empty:
+            raise ConfigError("pilot", f"the pilot run of {scenario} failed: {table['error'].iloc[0]}")
+        records = {r["run_id"]: r for r in _records(out / "pilot" / scenario)}
+        startup = min(
+            records[r]["process_wall_time_s"] - records[r]["summary"]["wall_time_s"] for r in ok["run_id"]
+        )
+        rates = ok["wall_time_s"].to_numpy() / pilot_s
+        share = 0.1 + (ok["background_ratio"].to_numpy() if "background_ratio" in ok else 0.0)
+        slope = (
+            (rates[-1] - rates[0]) / (share[-1] - share[0])
+            if len(rates) > 1 and share[-1] > share[0]
+            else 0.0
+        )
+        base = rates[0] - slope * share[0]
+        models[scenario] = (max(startup, 0.0), base, slope)
+    total = 0.0
+    for s in missing:
+        startup, base, slope = models[s.scenario]
+        params = _resolved(s)
+        total += startup + params.duration_s * max(
+            base + slope * (params.cav_ratio + params.background_ratio), 0.0
+        )
+    if stream is not None:
+        for scenario, (startup, base, slope) in models.items():
+            stream.write(
+                f"reproduce: pilot {scenario}: {startup:.1f} s start-up, "
+                f"{(base + slope * 0.1) * 1000:.2f} ms wall per simulated s at CAV share 0.1\n"
+            )
+    return total / max(workers, 1)
+
+
+def _resolved(spec: Any) -> Any:
+    from platoonopt.scenario import load_scenario
+
+    return load_scenario(spec.scenario, dict(spec.overrides)).params
+
+
+def _records(out: Path) -> list[dict[str, Any]]:
+    return [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*/run.json"))]
+
+
+def format_duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "unknown"
+    minutes = int(round(seconds / 60))
+    return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{max(minutes, 1)} min"
+
+
+def reproduce(
+    out: str | os.PathLike[str],
+    *,
+    quick: bool = False,
+    workers: int | None = None,
+    dask: Any = None,
+    seeds: int = 3,
+    only: Sequence[str] | None = None,
+    progress: bool = True,
+    estimate_only: bool = False,
+    stream: TextIO | None = None,
+) -> Reproduction | float:
+    """Run the experiments into ``out`` and write figures (PNG, SVG) and ``report.md``.
+
+    Runs already saved under ``out`` are reused. The full run (``quick=False``) times a pilot run per
+    scenario first and prints its expected duration; with ``estimate_only`` it returns that estimate
+    (s) and runs nothing else.
+    """
+    from platoonopt import findings as checks
+    from platoonopt.plots import paper
+    from platoonopt.plots.sweep import save_figure
+    from platoonopt.scenario import load_scenario
+    from platoonopt.sweep import sweep
+
+    stream = stream or sys.stderr
+    out = Path(out)
+    exps = select(experiments(quick, seeds), only)
+    specs = plan(exps, out)
+    n_workers = workers or os.cpu_count() or 1
+    n_runs = sum(len(v) for v in specs.values())
+    stream.write(f"reproduce ({'quick' if quick else 'full'}): {n_runs} runs in {len(exps)} experiments\n")
+    if not quick or estimate_only:
+        expected = estimate_s(specs, out, 1 if dask is None and n_workers == 1 else n_workers, stream=stream)
+        stream.write(
+            f"reproduce: expected wall time about {format_duration(expected)} on {n_workers} workers "
+            f"for the runs not yet saved in {out}\n"
+        )
+        stream.flush()
+        if estimate_only:
+            return expected
+    start = time.monotonic()
+    tables: dict[str, pd.DataFrame] = {}
+    found: list[Any] = []
+    figures: list[Path] = []
+    sections = []
+    for exp in exps:
+        stream.write(f"reproduce: {exp.title} ({len(specs[exp.key])} runs)\n")
+        stream.flush()
+        table = sweep(
+            exp.scenario,
+            list(exp.grids),
+            seeds=exp.seeds,
+            overrides=exp.overrides,
+            workers=workers,
+            dask=dask,
+            out=out / "sweeps" / exp.key,
+            progress=progress,
+        )
+        tables[exp.key] = table
+        params = load_scenario(exp.scenario, exp.overrides).params
+        extra = (params,) if exp.key == "fig3" else ()
+        fig = getattr(paper, exp.key)(table, *extra)
+        written = save_figure(fig, out / exp.key, ("png", "svg"))
+        figures += written
+        found += checks.CHECKS[exp.key](table, *extra)
+        sections.append((exp.title, exp.description, [p.name for p in written], _params_text(exp, table)))
+    wall = time.monotonic() - start
+    report = _write_report(
+        out, quick, exps, tables, found, sections, wall, n_workers if dask is None else "dask"
+    )
+    stream.write(f"reproduce: {report} ({format_duration(wall)})\n")
+    return Reproduction(tables, tuple(found), report, tuple(figures), wall)
+
+
+def _params_text(exp: Experiment, table: pd.DataFrame) -> str:
+    grid = "; ".join(
+        ", ".join(
+            f"{k} ∈ {{{', '.join(f'{v:g}' if isinstance(v, float | int) else str(v) for v in vals)}}}"
+            for k, vals in g.items()
+        )
+        for g in exp.grids
+    )
+    fixed = ", ".join(f"{k} = {v}" for k, v in exp.overrides.items()) or "scenario defaults"
+    failed = int((table["status"] != "ok").sum())
+    return (
+        f"Scenario `{exp.scenario}`; grid: {grid}; fixed: {fixed}; seeds 0-{exp.seeds - 1}; "
+        f"{len(table)} runs, {failed} failed. Data: `sweeps/{exp.key}/results.csv`."
+    )
+
+
+def _write_report(
+    out: Path,
+    quick: bool,
+    exps: Sequence[Experiment],
+    tables: Mapping[str, pd.DataFrame],
+    found: Sequence[Any],
+    sections: Sequence[Any],
+    wall_s: float,
+    workers: Any,
+) -> Path:
+    from platoonopt import __version__
+    from platoonopt.report import render_report
+    from platoonopt.sweep_store import write_table_atomic
+
+    runs = sum(len(t) for t in tables.values())
+    failed = sum(int((t["status"] != "ok").sum()) for t in tables.values())
+    meta = [
+        ("Paper", "Coordinated platooning at highway junctions (evaluation sections, Figs. 3-6)"),
+        ("Runs", f"{runs} simulations ({failed} failed), {exps[0].seeds if exps else 0} seeds per point"),
+        ("Wall time", f"{format_duration(wall_s)} on {workers} workers (runs already saved are reused)"),
+        ("Software", f"platoonopt {__version__}, SUMO via libsumo"),
+    ]
+    notes = [
+        "The paper gives no geometry for I-210: lengths and lane counts are this toolkit's plausible choice "
+        "(`scenarios/i210.toml`).",
+        "Fuel is SUMO's HBEFA3 fuel of every vehicle; the drag saving η is applied by the executor to "
+        "trailing platoon members while they are within r2 of the vehicle ahead (SUMO does not model drag).",
+        "Fig. 4b multiplies total fuel by the CAV share as the paper does; the saving against threshold 0 "
+        "with the same seed is shown beside it because it compares shares on an equal footing.",
+    ]
+    if quick:
+        notes.append(
+            "Quick mode: fewer thresholds (0, 10, 20 s on I-210), I-210 runs of 1200 s instead of 3 "
+            "hours, Fig. 5 on a 3x3 grid, Fig. 6 at 1000 s only with background 0, 0.1, 0.5, 0.9."
+        )
+    text = render_report(
+        title="Reproduction of the paper's evaluation",
+        mode="quick" if quick else "full",
+        findings=found,
+        sections=sections,
+        meta=meta,
+        notes=notes,
+    )
+    path = out / "report.md"
+    tmp = out / f".tmp-report-{os.getpid()}.md"
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+    write_table_atomic(pd.DataFrame([f.__dict__ for f in found]), out / "findings.csv")
+    return path
