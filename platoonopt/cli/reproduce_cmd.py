@@ -18,7 +18,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--quick", action="store_true", help="fewer points and shorter simulations")
     where = parser.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, metavar="K", help="local processes at once (default: CPU count)")
+    where.add_argument(
+        "--workers", type=int, metavar="K", help="local processes at once (default: CPU count)"
+    )
     where.add_argument("--dask", metavar="ADDRESS", help="run on the dask.distributed scheduler at ADDRESS")
     parser.add_argument("--seeds", type=int, default=3, metavar="N", help="seeds per point (at least 3)")
     parser.add_argument("--only", metavar="FIGS", help="comma-separated subset: fig3,fig4a,fig4b,fig5,fig6")
