@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import shutil
 import time
@@ -73,12 +74,14 @@ class SweepStore:
 
     def clean_partial(self) -> None:
         """Remove temporary folders and files a killed sweep left behind."""
-        for path in list(self.runs.iterdir()) + list(self.out.iterdir()):
-            if path.name.startswith(TMP_PREFIX):
-                if path.is_dir():
-                    shutil.rmtree(path, ignore_errors=True)
-                else:
-                    path.unlink(missing_ok=True)
+        # Every hidden entry of runs/ is temporary: ours, or RunResult.save's own siblings.
+        candidates = [p for p in self.runs.iterdir() if p.name.startswith(".")]
+        candidates += [p for p in self.out.iterdir() if p.name.startswith(TMP_PREFIX)]
+        for path in candidates:
+            if path.is_dir():
+                shutil.rmtree(path, ignore_errors=True)
+            else:
+                path.unlink(missing_ok=True)
 
     def load_records(self, run_ids: Iterable[str] | None = None) -> dict[str, dict[str, Any]]:
         """The saved records (``run.json``) of the given runs, or of every run in the folder."""
@@ -165,6 +168,8 @@ def make_record(spec: Any, outcome: Any) -> dict[str, Any]:
 def _plain(value: Any) -> Any:
     if hasattr(value, "item") and callable(value.item):
         value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 
@@ -211,7 +216,14 @@ def results_table(specs: Sequence[Any], records: Mapping[str, Mapping[str, Any]]
     columns = [*ID_COLUMNS, *grid_keys, *STATUS_COLUMNS]
     columns += [k for k in metric_keys if k not in columns]
     table = pd.DataFrame(rows, columns=columns)
+    for key in metric_keys:
+        if table[key].dtype == object and table[key].map(lambda v: v is None or _is_number(v)).all():
+            table[key] = pd.to_numeric(table[key], errors="coerce").astype(float)
     return table.astype({"seed": "int64", "status": "string", "error": "string"})
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool)
 
 
 def _is_scalar(value: Any) -> bool:
