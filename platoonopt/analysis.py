@@ -19,7 +19,7 @@ junction (h >= D1/V0) changes nothing (ΔF1 = ΔF2 = 0).
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 from typing import TYPE_CHECKING, Literal
 
@@ -262,7 +262,7 @@ class ThresholdResult:
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready mapping of every field, inputs flattened into the top level."""
-        out = {k: v for k, v in asdict(self).items() if k != "inputs"}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "inputs"}
         return {**out, **dict(self.inputs)}
 
 
