@@ -166,7 +166,8 @@ def test_break_even_threshold_for_pc_paper_is_the_closed_form_root():
     assert res.case == res.break_even_case == "interior"
     assert res.break_even_s == pytest.approx(want, abs=1e-9)
     assert res.optimal_threshold_s == res.break_even_s
-    assert delta_tc_g(res.break_even_s, PC, d1, d2, V0, CAP, eta, variant="paper") == pytest.approx(0, abs=1e-9)
+    tc = delta_tc_g(res.break_even_s, PC, d1, d2, V0, CAP, eta, variant="paper")
+    assert tc == pytest.approx(0, abs=1e-9)
 
 
 def test_degenerate_cases():
@@ -236,9 +237,10 @@ def test_poisson_expected_cost_matches_a_seeded_monte_carlo():
     s, k = np.array(members_s), np.array(members_k)
     for kk in range(1, size_max):
         sel = k == kk
-        # a chain member's cost is the pair ΔTC at its total headway behind the leader (chasing if late)
-        cost[np.array(idx)[sel]] = delta_tc_g(np.minimum(s[sel], 1000.0 / V0 - 1e-9), PC, 1000.0, 1000.0, V0, CAP,
-                                              0.1, **kw)
+        # A chain member's cost is the pair ΔTC at its total headway behind the leader; past D1/V0 it
+        # chases (the pair's leader-past rule does not apply to a member whose predecessor is not past).
+        s_eff = np.minimum(s[sel], 1000.0 / V0 - 1e-9)
+        cost[np.array(idx)[sel]] = delta_tc_g(s_eff, PC, 1000.0, 1000.0, V0, CAP, 0.1, **kw)
     mc = cost.mean()
     stderr = cost.std() / math.sqrt(n)
     assert abs(mc - exact) < 4 * stderr + 1e-4 * abs(exact)
@@ -248,8 +250,9 @@ def test_result_carries_every_input_and_serializes():
     res = optimal_threshold(PC, 1000.0, 5000.0, V0, CAP, 0.1, "complete", 0.5, 1.0, arrival_rate_vph=50.0,
                             gap_s=1.0)
     d = res.as_dict()
-    for key in ("optimal_threshold_s", "h_max_s", "variant", "case", "emission_class", "d1_m", "d2_m", "v0_mps",
-                "v_cap_mps", "eta", "accel_mps2", "decel_mps2", "gap_s", "arrival_rate_vph", "max_platoon_size"):
+    for key in ("optimal_threshold_s", "h_max_s", "variant", "case", "emission_class", "d1_m", "d2_m",
+                "v0_mps", "v_cap_mps", "eta", "accel_mps2", "decel_mps2", "gap_s", "arrival_rate_vph",
+                "max_platoon_size"):
         assert key in d
     assert d["emission_class"] == "HBEFA3/PC_G_EU4" and d["gap_s"] == 1.0
     assert res.expected_cost_g_per_vehicle is not None and res.expected_cost_g_per_vehicle < 0

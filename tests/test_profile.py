@@ -89,7 +89,8 @@ def test_late_profile_is_the_paper_chase_at_the_cap():
     assert p.duration_s > 40.0
     # a distance too short to reach the cap: accelerate all the way
     short = catch_up_profile(20.0, 1.0, V0, V0, 0.5, 1.0, CAP)
-    assert short.status == "late" and short.final_speed_mps == pytest.approx(math.sqrt(V0**2 + 20.0), abs=1e-9)
+    assert short.status == "late"
+    assert short.final_speed_mps == pytest.approx(math.sqrt(V0**2 + 20.0), abs=1e-9)
     # time already up
     assert catch_up_profile(100.0, -1.0, V0, V0, 0.5, 1.0, CAP).status == "late"
 
