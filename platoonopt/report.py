@@ -11,8 +11,11 @@ needed is missing, e.g. every run of a case failed).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -180,3 +183,79 @@ def render_report(
         out += [f"- {n}" for n in notes]
         out.append("")
     return "\n".join(out)
+
+
+# --- the reproduction report ------------------------------------------------------------------
+
+
+def params_text(exp: Any, table: pd.DataFrame) -> str:
+    grid = "; ".join(
+        ", ".join(
+            f"{k} ∈ {{{', '.join(f'{v:g}' if isinstance(v, float | int) else str(v) for v in vals)}}}"
+            for k, vals in g.items()
+        )
+        for g in exp.grids
+    )
+    fixed = ", ".join(f"{k} = {v}" for k, v in exp.overrides.items()) or "scenario defaults"
+    failed = int((table["status"] != "ok").sum())
+    return (
+        f"Scenario `{exp.scenario}`; grid: {grid}; fixed: {fixed}; seeds 0-{exp.seeds - 1}; "
+        f"{len(table)} runs, {failed} failed. Data: `sweeps/{exp.key}/results.csv`."
+    )
+
+
+def write_report(
+    out: Path,
+    quick: bool,
+    exps: Sequence[Any],
+    tables: Mapping[str, pd.DataFrame],
+    found: Sequence[Any],
+    sections: Sequence[Any],
+    wall_s: float,
+    workers: Any,
+) -> Path:
+    from platoonopt import __version__
+    from platoonopt.sweep_store import write_table_atomic
+
+    runs = sum(len(t) for t in tables.values())
+    failed = sum(int((t["status"] != "ok").sum()) for t in tables.values())
+    meta = [
+        ("Paper", "Coordinated platooning at highway junctions (evaluation sections, Figs. 3-6)"),
+        ("Runs", f"{runs} simulations ({failed} failed), {exps[0].seeds if exps else 0} seeds per point"),
+        ("Wall time", f"{format_duration(wall_s)} on {workers} workers (runs already saved are reused)"),
+        ("Software", f"platoonopt {__version__}, SUMO via libsumo"),
+    ]
+    notes = [
+        "The paper gives no geometry for I-210: lengths and lane counts are this toolkit's plausible choice "
+        "(`scenarios/i210.toml`).",
+        "Fuel is SUMO's HBEFA3 fuel of every vehicle; the drag saving η is applied by the executor to "
+        "trailing platoon members while they are within r2 of the vehicle ahead (SUMO does not model drag).",
+        "Fig. 4b multiplies total fuel by the CAV share as the paper does; the saving against threshold 0 "
+        "with the same seed is shown beside it because it compares shares on an equal footing.",
+    ]
+    if quick:
+        notes.append(
+            "Quick mode: fewer thresholds (0, 10, 20 s on I-210), I-210 runs of 1200 s instead of 3 "
+            "hours, Fig. 5 on a 3x3 grid, Fig. 6 at 1000 s only with background 0, 0.1, 0.5, 0.9."
+        )
+    text = render_report(
+        title="Reproduction of the paper's evaluation",
+        mode="quick" if quick else "full",
+        findings=found,
+        sections=sections,
+        meta=meta,
+        notes=notes,
+    )
+    path = out / "report.md"
+    tmp = out / f".tmp-report-{os.getpid()}.md"
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+    write_table_atomic(pd.DataFrame([f.__dict__ for f in found]), out / "findings.csv")
+    return path
+
+
+def format_duration(seconds: float) -> str:
+    if not math.isfinite(seconds):
+        return "unknown"
+    minutes = int(round(seconds / 60))
+    return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{max(minutes, 1)} min"

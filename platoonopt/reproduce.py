@@ -11,7 +11,6 @@ the full run first times one short pilot run per scenario and states its expecte
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import time
@@ -23,6 +22,7 @@ from typing import Any, TextIO
 import pandas as pd
 
 from platoonopt.errors import ConfigError
+from platoonopt.report import format_duration
 
 T_FULL = (0, 5, 10, 15, 20, 25)
 T_QUICK = (0, 10, 20)
@@ -236,13 +236,6 @@ def _records(out: Path) -> list[dict[str, Any]]:
     return [json.loads(p.read_text()) for p in sorted((out / "runs").glob("*/run.json"))]
 
 
-def format_duration(seconds: float) -> str:
-    if not math.isfinite(seconds):
-        return "unknown"
-    minutes = int(round(seconds / 60))
-    return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{max(minutes, 1)} min"
-
-
 def reproduce(
     out: str | os.PathLike[str],
     *,
@@ -255,27 +248,54 @@ def reproduce(
     estimate_only: bool = False,
     stream: TextIO | None = None,
 ) -> Reproduction | float:
-    """Run the experiments into ``out`` and write figures (PNG, SVG) and ``report.md``.
+    """Run the paper's experiments into ``out`` and write figures (PNG, SVG) and ``report.md``.
 
     Runs already saved under ``out`` are reused. The full run (``quick=False``) times a pilot run per
     scenario first and prints its expected duration; with ``estimate_only`` it returns that estimate
     (s) and runs nothing else.
     """
+    exps = select(experiments(quick, seeds), only)
+    return run_experiments(
+        exps,
+        out,
+        quick=quick,
+        workers=workers,
+        dask=dask,
+        progress=progress,
+        estimate=not quick or estimate_only,
+        estimate_only=estimate_only,
+        stream=stream,
+    )
+
+
+def run_experiments(
+    exps: Sequence[Experiment],
+    out: str | os.PathLike[str],
+    *,
+    quick: bool,
+    workers: int | None = None,
+    dask: Any = None,
+    progress: bool = True,
+    estimate: bool = False,
+    estimate_only: bool = False,
+    stream: TextIO | None = None,
+) -> Reproduction | float:
+    """Run the given experiments (any subset or variant of :func:`experiments`) and report on them."""
     from platoonopt import findings as checks
     from platoonopt.plots import paper
     from platoonopt.plots.sweep import save_figure
+    from platoonopt.report import params_text, write_report
     from platoonopt.scenario import load_scenario
     from platoonopt.sweep import sweep
 
     stream = stream or sys.stderr
     out = Path(out)
-    exps = select(experiments(quick, seeds), only)
     specs = plan(exps, out)
     n_workers = workers or os.cpu_count() or 1
     n_runs = sum(len(v) for v in specs.values())
     stream.write(f"reproduce ({'quick' if quick else 'full'}): {n_runs} runs in {len(exps)} experiments\n")
-    if not quick or estimate_only:
-        expected = estimate_s(specs, out, 1 if dask is None and n_workers == 1 else n_workers, stream=stream)
+    if estimate:
+        expected = estimate_s(specs, out, n_workers, stream=stream)
         stream.write(
             f"reproduce: expected wall time about {format_duration(expected)} on {n_workers} workers "
             f"for the runs not yet saved in {out}\n"
@@ -308,77 +328,10 @@ def reproduce(
         written = save_figure(fig, out / exp.key, ("png", "svg"))
         figures += written
         found += checks.CHECKS[exp.key](table, *extra)
-        sections.append((exp.title, exp.description, [p.name for p in written], _params_text(exp, table)))
+        sections.append((exp.title, exp.description, [p.name for p in written], params_text(exp, table)))
     wall = time.monotonic() - start
-    report = _write_report(
+    report = write_report(
         out, quick, exps, tables, found, sections, wall, n_workers if dask is None else "dask"
     )
     stream.write(f"reproduce: {report} ({format_duration(wall)})\n")
     return Reproduction(tables, tuple(found), report, tuple(figures), wall)
-
-
-def _params_text(exp: Experiment, table: pd.DataFrame) -> str:
-    grid = "; ".join(
-        ", ".join(
-            f"{k} ∈ {{{', '.join(f'{v:g}' if isinstance(v, float | int) else str(v) for v in vals)}}}"
-            for k, vals in g.items()
-        )
-        for g in exp.grids
-    )
-    fixed = ", ".join(f"{k} = {v}" for k, v in exp.overrides.items()) or "scenario defaults"
-    failed = int((table["status"] != "ok").sum())
-    return (
-        f"Scenario `{exp.scenario}`; grid: {grid}; fixed: {fixed}; seeds 0-{exp.seeds - 1}; "
-        f"{len(table)} runs, {failed} failed. Data: `sweeps/{exp.key}/results.csv`."
-    )
-
-
-def _write_report(
-    out: Path,
-    quick: bool,
-    exps: Sequence[Experiment],
-    tables: Mapping[str, pd.DataFrame],
-    found: Sequence[Any],
-    sections: Sequence[Any],
-    wall_s: float,
-    workers: Any,
-) -> Path:
-    from platoonopt import __version__
-    from platoonopt.report import render_report
-    from platoonopt.sweep_store import write_table_atomic
-
-    runs = sum(len(t) for t in tables.values())
-    failed = sum(int((t["status"] != "ok").sum()) for t in tables.values())
-    meta = [
-        ("Paper", "Coordinated platooning at highway junctions (evaluation sections, Figs. 3-6)"),
-        ("Runs", f"{runs} simulations ({failed} failed), {exps[0].seeds if exps else 0} seeds per point"),
-        ("Wall time", f"{format_duration(wall_s)} on {workers} workers (runs already saved are reused)"),
-        ("Software", f"platoonopt {__version__}, SUMO via libsumo"),
-    ]
-    notes = [
-        "The paper gives no geometry for I-210: lengths and lane counts are this toolkit's plausible choice "
-        "(`scenarios/i210.toml`).",
-        "Fuel is SUMO's HBEFA3 fuel of every vehicle; the drag saving η is applied by the executor to "
-        "trailing platoon members while they are within r2 of the vehicle ahead (SUMO does not model drag).",
-        "Fig. 4b multiplies total fuel by the CAV share as the paper does; the saving against threshold 0 "
-        "with the same seed is shown beside it because it compares shares on an equal footing.",
-    ]
-    if quick:
-        notes.append(
-            "Quick mode: fewer thresholds (0, 10, 20 s on I-210), I-210 runs of 1200 s instead of 3 "
-            "hours, Fig. 5 on a 3x3 grid, Fig. 6 at 1000 s only with background 0, 0.1, 0.5, 0.9."
-        )
-    text = render_report(
-        title="Reproduction of the paper's evaluation",
-        mode="quick" if quick else "full",
-        findings=found,
-        sections=sections,
-        meta=meta,
-        notes=notes,
-    )
-    path = out / "report.md"
-    tmp = out / f".tmp-report-{os.getpid()}.md"
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-    write_table_atomic(pd.DataFrame([f.__dict__ for f in found]), out / "findings.csv")
-    return path
