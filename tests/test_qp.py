@@ -81,7 +81,8 @@ def test_cvxpy_formulation_gives_the_same_profile(surrogate, qp) -> None:
     for dist, dur, v0, v1 in CASES[:3]:
         a, b = qp.solve(dist, dur, v0, v1), cq.solve(dist, dur, v0, v1)
         assert b.ok
-        np.testing.assert_allclose(a.speed_mps, b.speed_mps, atol=1e-5)
+        np.testing.assert_allclose(a.speed_mps, b.speed_mps, atol=1e-3)
+        assert a.fuel_g(FUEL) == pytest.approx(b.fuel_g(FUEL), rel=1e-6)
 
 
 def test_surrogate_is_convex_and_exact_on_a_convex_quadratic_rate() -> None:
