@@ -98,9 +98,9 @@ def load_scenario(name_or_path: str | Path, overrides: Mapping[str, object] | No
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(str(path), f"invalid TOML: {exc}") from None
+        raise ConfigError(path.name, f"invalid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(str(path), f"cannot read: {exc}") from None
+        raise ConfigError(path.name, f"cannot read: {exc}") from None
     return _parse(data, path).with_overrides(overrides)
 
 
@@ -166,7 +166,8 @@ class _Table:
         value = self.data.get(name, [])
         if not isinstance(value, list):
             self.fail(name, "expected an array of tables ([[...]])")
-        return [_Table(v, self.path, f"{name}[{i}]") for i, v in enumerate(value)]
+        prefix = f"{self.key}." if self.key else ""
+        return [_Table(v, self.path, f"{prefix}{name}[{i}]") for i, v in enumerate(value)]
 
 
 def _parse(data: dict[str, Any], path: Path) -> Scenario:
