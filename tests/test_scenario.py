@@ -286,3 +286,31 @@ def test_emissions_output_runs_with_plain_sumo(tmp_path: Path) -> None:
     # without the option the configuration writes nothing
     plain = build_scenario(scenario, tmp_path / "plain", seed=3)
     assert "tripinfo" not in plain.sumocfg_file.read_text()
+
+
+def test_od_table_on_a_user_network_maps_labels_to_edges(tmp_path: Path) -> None:
+    (tmp_path / "od.csv").write_text(
+        "hour,origin,destination,flow_vph\n1,m,out,900\n1,r,out,300\n1,x,out,50\n"
+    )
+    text = (
+        EXAMPLE.read_text()
+        .split("[[flows]]")[0]
+        .replace('"custom.net.xml"', f'"{EXAMPLE.parent / "custom.net.xml"}"')
+    )
+    text += '[demand]\nod_file = "od.csv"\norigins = { m = "in_main", r = "ramp1" }\n'
+    text += 'destinations = { out = "after" }\n'
+    (tmp_path / "od.toml").write_text(text)
+    scenario = load_scenario(
+        tmp_path / "od.toml", {"duration_s": 1200, "background_ratio": 0.0, "cav_ratio": 0.5}
+    )
+    built = build_scenario(scenario, tmp_path / "out", seed=5)
+    root = ET.parse(built.route_file).getroot()
+    routes = {r.get("id"): r.get("edges") for r in root.iter("route")}
+    assert routes == {"r_m-out": "in_main main2 main3 merge after", "r_r-out": "ramp1 ramp2 merge after"}
+    counts = {rid: sum(v.get("route") == rid for v in root.iter("vehicle")) for rid in routes}
+    assert abs(counts["r_m-out"] - 150) < 4 * 150**0.5 and abs(counts["r_r-out"] - 50) < 4 * 50**0.5
+    (tmp_path / "od.toml").write_text(
+        text.replace('destinations = { out = "after" }', "destinations = { out = 3 }")
+    )
+    with pytest.raises(ConfigError, match=r"od\.toml: demand\.destinations\.out: expected str"):
+        load_scenario(tmp_path / "od.toml")
