@@ -1,0 +1,291 @@
+"""The executor: build a scenario, run it in closed loop under a controller, return a RunResult.
+
+:func:`run` is the one entry point every controller, the CLI and the sweeps use. It builds the
+scenario's SUMO files (into a temporary folder unless ``work_dir`` is given), starts libsumo on the
+built ``.sumocfg`` with ``--seed`` -- the same files plain ``sumo -c`` runs -- and drives the loop of
+:mod:`platoonopt.sumo.loop`. With ``baseline=True`` the uncoordinated twin (controller ``none``,
+same files, same seed) runs too, in sequence, and the result carries ΔF1/ΔF2 per junction and
+overall::
+
+    ΔF1 = F_D1(controller) − F_D1(none),  ΔF2 = F_D2(controller) − F_D2(none)
+
+with F_D1 / F_D2 the effective fuel (η applied, see :mod:`platoonopt.sumo.ledger`) of all vehicles
+in the coordination / cruising zones: per junction its own zones, overall the per-vehicle zone split.
+The simulation is always closed, also on errors; SUMO's errors surface as ``SimulationError``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import sys
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from platoonopt.controllers.base import ControlContext, Controller, JunctionInfo, NoControl, make_controller
+from platoonopt.errors import ConfigError, SimulationError
+from platoonopt.layout import BuiltScenario
+from platoonopt.params import RunParams
+from platoonopt.results import RunResult
+from platoonopt.sumo import metrics
+from platoonopt.sumo.backend import open_sumo
+from platoonopt.sumo.loop import ClosedLoop
+
+if TYPE_CHECKING:
+    from platoonopt.scenario import Scenario
+
+ProgressFn = Callable[[float, float], None]
+
+
+def run(
+    scenario: str | Path | Scenario,
+    controller: str | Controller = "none",
+    *,
+    seed: int = 0,
+    overrides: Mapping[str, object] | None = None,
+    controller_params: Mapping[str, object] | None = None,
+    baseline: bool = False,
+    progress: bool | ProgressFn = False,
+    gui: bool = False,
+    work_dir: str | Path | None = None,
+) -> RunResult:
+    """Run ``scenario`` under ``controller`` and return its :class:`RunResult`.
+
+    Args:
+        scenario: a shipped name (``"single-junction"``, ``"i210"``), a scenario ``.toml`` path, or a
+            loaded :class:`~platoonopt.scenario.Scenario`.
+        controller: a registered controller name (``"none"``, ``"threshold"``, ...) or an object with
+            ``reset``/``decide``.
+        seed: demand and SUMO seed.
+        overrides: parameter overrides (``--set`` keys and values, validated).
+        controller_params: keyword arguments for the controller factory (names only).
+        baseline: also run the uncoordinated twin and fill in ΔF1/ΔF2.
+        progress: ``True`` for a progress line on stderr, or a callable ``(sim_time_s, end_s)``.
+        gui: watch the controlled run in ``sumo-gui`` (TraCI; slow).
+        work_dir: keep the built files and SUMO's outputs there instead of a temporary folder.
+    """
+    from platoonopt.scenario import Scenario, build_scenario, load_scenario
+
+    if isinstance(scenario, Scenario):
+        scen = scenario.with_overrides(dict(overrides)) if overrides else scenario
+    else:
+        scen = load_scenario(scenario, dict(overrides) if overrides else None)
+    ctrl = resolve_controller(controller, controller_params)
+    with _folder(work_dir) as folder:
+        built = build_scenario(scen, folder / "build", seed=seed)
+        return execute(
+            built,
+            scen.params,
+            ctrl,
+            seed=seed,
+            baseline=baseline,
+            progress=progress,
+            gui=gui,
+            output_dir=folder / "sumo-output",
+            scenario_name=scen.name,
+        )
+
+
+def resolve_controller(
+    controller: str | Controller, params: Mapping[str, object] | None = None
+) -> Controller:
+    """A controller instance from a registered name (with factory keyword ``params``) or an instance."""
+    if isinstance(controller, str):
+        return make_controller(controller, **dict(params or {}))
+    if params:
+        raise ConfigError("controller_params", "only apply to a controller given by name")
+    if not (hasattr(controller, "reset") and hasattr(controller, "decide")):
+        raise ConfigError(
+            "controller", f"expected a controller name or an object with reset/decide, got {controller!r}"
+        )
+    return controller
+
+
+def execute(
+    built: BuiltScenario,
+    params: RunParams,
+    controller: Controller,
+    *,
+    seed: int = 0,
+    baseline: bool = False,
+    progress: bool | ProgressFn = False,
+    gui: bool = False,
+    output_dir: str | Path | None = None,
+    scenario_name: str | None = None,
+) -> RunResult:
+    """Run already built SUMO files under ``controller`` (``run`` without the build step)."""
+    with _folder(output_dir) as out:
+        main = simulate(
+            built, params, controller, seed=seed, progress=progress, gui=gui, output_dir=out / "run"
+        )
+        if baseline:
+            if getattr(controller, "name", "") == "none":
+                twin = main
+            else:
+                twin = simulate(
+                    built, params, NoControl(), seed=seed, progress=progress, output_dir=out / "baseline"
+                )
+            main = with_baseline(main, twin)
+    return RunResult(
+        scenario=scenario_name or built.name,
+        controller=str(getattr(controller, "name", type(controller).__name__)),
+        seed=int(seed),
+        params={**params.as_dict(), "seed": int(seed)},
+        summary=main.summary,
+        vehicles=main.vehicles,
+        events=main.events,
+        junctions=main.junctions,
+        platoons=main.platoons,
+    )
+
+
+def simulate(
+    built: BuiltScenario,
+    params: RunParams,
+    controller: Controller,
+    *,
+    seed: int,
+    output_dir: Path,
+    progress: bool | ProgressFn = False,
+    gui: bool = False,
+) -> RunResult:
+    """One SUMO run of ``built`` under ``controller``; SUMO's outputs go to ``output_dir``."""
+    output_dir.mkdir(parents=True, exist_ok=True)
+    tripinfo = output_dir / "tripinfo.xml"
+    warnings = output_dir / "sumo-messages.log"
+    extra = [
+        "--seed",
+        str(int(seed)),
+        "--tripinfo-output",
+        str(tripinfo),
+        "--tripinfo-output.write-unfinished",
+        "true",
+        "--error-log",
+        str(warnings),
+        "--no-step-log",
+        "true",
+        "--duration-log.disable",
+        "true",
+    ]
+    controller.reset(control_context(built, params, seed))
+    wall0 = time.perf_counter()
+    reporter = _progress_printer(getattr(controller, "name", "")) if progress is True else (progress or None)
+    conn = open_sumo(built.sumocfg_file, extra, gui=gui)
+    try:
+        with conn.errors_as_simulation_error(f"running {built.sumocfg_file.name}"):
+            step = conn.simulation.getDeltaT()
+            if abs(step - params.step_length_s) > 1e-9:
+                raise SimulationError(
+                    f"{built.sumocfg_file} steps {step:g} s but step_length_s is {params.step_length_s:g}"
+                )
+            loop = ClosedLoop(conn, built, params, controller, progress=reporter)
+            loop.run(built.duration_s)
+    finally:
+        conn.close()
+        if progress is True:
+            print(file=sys.stderr, flush=True)
+    wall = time.perf_counter() - wall0
+    vehicles = metrics.vehicles_frame(loop, metrics.read_tripinfo(tripinfo))
+    platoons = metrics.platoons_frame(loop)
+    return RunResult(
+        scenario=built.name,
+        controller=str(getattr(controller, "name", "")),
+        seed=int(seed),
+        params=params.as_dict(),
+        summary=metrics.summary(loop, vehicles, platoons, metrics.count_emergency_brakes(warnings), wall),
+        vehicles=vehicles,
+        events=loop.events.frame(),
+        junctions=metrics.junctions_frame(loop, platoons),
+        platoons=platoons,
+    )
+
+
+def control_context(built: BuiltScenario, params: RunParams, seed: int) -> ControlContext:
+    """What a controller is told before the first step."""
+    junctions = tuple(
+        JunctionInfo(
+            junction_id=j.junction_id,
+            d1_m=j.d1_m,
+            d2_m=j.d2_m,
+            threshold_s=params.threshold_for(j.junction_id),
+            downstream_m=dict(j.downstream_m),
+        )
+        for j in built.junctions
+    )
+    return ControlContext(
+        junctions=junctions,
+        v0_mps=params.v0_mps,
+        v_cap_mps=params.v_cap_mps,
+        accel_mps2=params.accel_mps2,
+        decel_mps2=params.decel_mps2,
+        eta=params.eta,
+        step_length_s=params.step_length_s,
+        control_period_s=params.control_period_s,
+        fuel_model=_fuel_model(params.cav_emission_class),
+        seed=int(seed),
+    )
+
+
+def with_baseline(main: RunResult, twin: RunResult) -> RunResult:
+    """``main`` with ΔF1, ΔF2 and Δtotal against ``twin`` in its summary and junction table."""
+    s = dict(main.summary)
+    b = twin.summary
+    s["delta_f1_g"] = s["fuel_d1_g"] - b["fuel_d1_g"]
+    s["delta_f2_g"] = s["fuel_d2_g"] - b["fuel_d2_g"]
+    s["delta_total_g"] = s["total_fuel_g"] - b["total_fuel_g"]
+    for key in ("total_fuel_g", "fuel_d1_g", "fuel_d2_g", "mean_travel_time_s", "wall_time_s"):
+        s[f"baseline_{key}"] = b[key]
+    junctions = main.junctions.copy()
+    base = twin.junctions.set_index("junction_id")
+    ids = junctions["junction_id"]
+    junctions["delta_f1_g"] = junctions["fuel_d1_g"].to_numpy() - base.loc[ids, "fuel_d1_g"].to_numpy()
+    junctions["delta_f2_g"] = junctions["fuel_d2_g"].to_numpy() - base.loc[ids, "fuel_d2_g"].to_numpy()
+    return RunResult(
+        main.scenario,
+        main.controller,
+        main.seed,
+        main.params,
+        s,
+        main.vehicles,
+        main.events,
+        junctions,
+        main.platoons,
+    )
+
+
+def _fuel_model(emission_class: str) -> Any:
+    try:
+        from platoonopt.fuel import FuelModel
+    except ModuleNotFoundError:  # pragma: no cover - the fuel model ships with the package
+        return None
+    return FuelModel.from_sumo(emission_class)
+
+
+@contextlib.contextmanager
+def _folder(path: str | Path | None) -> Iterator[Path]:
+    if path is not None:
+        folder = Path(path)
+        folder.mkdir(parents=True, exist_ok=True)
+        yield folder
+        return
+    with tempfile.TemporaryDirectory(prefix="platoonopt-run-") as tmp:
+        yield Path(tmp)
+
+
+def _progress_printer(label: str) -> ProgressFn:
+    start = time.perf_counter()
+
+    def report(t_s: float, end_s: float) -> None:
+        wall = time.perf_counter() - start
+        pct = 100.0 * t_s / end_s if end_s > 0 else 100.0
+        speed = t_s / wall if wall > 0 else 0.0
+        print(
+            f"\r{label or 'run'}: {t_s:7.0f}/{end_s:.0f} s simulated ({pct:5.1f} %, {speed:6.0f}x real time)",
+            end="",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    return report

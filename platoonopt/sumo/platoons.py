@@ -1,0 +1,388 @@
+"""The lower-level platoon manager: ordered member lists, CACC switching within r1, release on split.
+
+A platoon is an ordered list of vehicle ids, leader first; every other member follows the member
+before it (its *predecessor*). A controller's ``JoinPlatoon(f, leader)`` puts ``f`` right behind
+``leader`` (starting a platoon if ``leader`` is alone). Each step, for every follower:
+
+* ``JOINING`` -> ``FOLLOWER`` when SUMO's leader of ``f`` (``vehicle.getLeader``) is its predecessor
+  and the gap is at most ``r1_m``: ``f`` is switched to the CACC follower vType and any speed command
+  on it is released, so SUMO's CACC model closes the gap to its time gap.
+* a ``FOLLOWER`` is *platooned* while that gap is at most ``r2_m`` (the fuel ledger then applies η).
+* the link behind the predecessor breaks -- and ``f`` is released (vType back to the CAV type) --
+  when the routes diverge (the edge after ``f``'s current edge differs from the edge the predecessor
+  takes after it), or a ``FOLLOWER`` has not had its predecessor as SUMO's leader for
+  ``lost_timeout_s``. A member that leaves the network or the platoon breaks both its links.
+  Members behind a broken link stay together as a new platoon led by the first of them.
+
+Role switches go through SUMO and report whether they happened (a vehicle already gone cannot
+switch); every change is written to the :class:`~platoonopt.sumo.events.EventLog`.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+
+from platoonopt.sumo.backend import SumoConnection
+from platoonopt.sumo.events import EventLog
+
+
+class Role(enum.Enum):
+    ALONE = "alone"
+    LEADER = "leader"
+    JOINING = "joining"  # assigned behind a predecessor, not yet within r1 of it
+    FOLLOWER = "follower"  # CACC follower type
+
+
+@dataclass
+class Platoon:
+    """One platoon: ``members`` in driving order, leader first; statistics for the results."""
+
+    platoon_id: int
+    junction_id: str
+    members: list[str]
+    created_s: float
+    split_from: int | None = None
+    formed_s: float | None = None  # first time a follower was platooned
+    ended_s: float | None = None
+    ever_platooned: set[str] = field(default_factory=set)
+    max_members: int = 0
+
+    @property
+    def size(self) -> int:
+        """Leader plus every member that was platooned in it at some time."""
+        return 1 + len(self.ever_platooned) if self.ever_platooned else 0
+
+
+@dataclass
+class _Member:
+    role: Role = Role.ALONE
+    platoon: Platoon | None = None
+    lost_since_s: float | None = None
+    platooned: bool = False
+    gap_m: float | None = None
+    platooned_m: float = 0.0
+    last_platoon_id: int | None = None
+    last_role: Role = Role.ALONE
+
+
+class PlatoonManager:
+    """Keeps platoon membership of controlled vehicles and applies it in SUMO."""
+
+    def __init__(
+        self,
+        conn: SumoConnection,
+        events: EventLog,
+        *,
+        cav_type_id: str,
+        cacc_type_id: str,
+        r1_m: float,
+        r2_m: float,
+        max_size: int,
+        step_length_s: float,
+        release_speed: Callable[[float, str], None],
+        lost_timeout_s: float = 10.0,
+    ) -> None:
+        self.conn = conn
+        self.events = events
+        self.cav_type_id = cav_type_id
+        self.cacc_type_id = cacc_type_id
+        self.r1_m = r1_m
+        self.r2_m = r2_m
+        self.max_size = max_size
+        self.step_length_s = step_length_s
+        self.lost_timeout_s = lost_timeout_s
+        self._release_speed = release_speed
+        self._members: dict[str, _Member] = {}
+        self.platoons: list[Platoon] = []  # every platoon ever made, in creation order
+        self._active: list[Platoon] = []
+        self.cacc_switches = 0
+
+    # ---------------------------------------------------------------- queries
+    def member(self, vehicle_id: str) -> _Member:
+        m = self._members.get(vehicle_id)
+        if m is None:
+            m = self._members[vehicle_id] = _Member()
+        return m
+
+    def role(self, vehicle_id: str) -> Role:
+        m = self._members.get(vehicle_id)
+        return m.role if m else Role.ALONE
+
+    def platoon_leader(self, vehicle_id: str) -> str | None:
+        m = self._members.get(vehicle_id)
+        return m.platoon.members[0] if m and m.platoon else None
+
+    def predecessor(self, vehicle_id: str) -> str | None:
+        m = self._members.get(vehicle_id)
+        if not m or not m.platoon:
+            return None
+        i = m.platoon.members.index(vehicle_id)
+        return m.platoon.members[i - 1] if i > 0 else None
+
+    def is_platooned(self, vehicle_id: str) -> bool:
+        m = self._members.get(vehicle_id)
+        return bool(m and m.platooned)
+
+    def in_platoon(self, vehicle_id: str) -> bool:
+        m = self._members.get(vehicle_id)
+        return bool(m and m.platoon)
+
+    @property
+    def has_followers(self) -> bool:
+        return bool(self._active)
+
+    def members_summary(self) -> Mapping[str, _Member]:
+        return self._members
+
+    # ---------------------------------------------------------------- commands
+    def join(
+        self, t: float, follower: str, leader: str, junction_id: str, alive: Mapping[str, object]
+    ) -> bool:
+        """Put ``follower`` right behind ``leader``; returns whether the assignment was made."""
+        if follower == leader or follower not in alive or leader not in alive:
+            why = "same vehicle" if follower == leader else "vehicle not in the network"
+            self.events.add(t, "join_refused", follower, junction_id=junction_id, other_id=leader, detail=why)
+            return False
+        if self.predecessor(follower) == leader:
+            return True  # already there
+        lm = self.member(leader)
+        if lm.platoon is not None and follower in lm.platoon.members:
+            self.events.add(
+                t,
+                "join_refused",
+                follower,
+                junction_id=junction_id,
+                other_id=leader,
+                platoon_id=lm.platoon.platoon_id,
+                detail="already in that platoon",
+            )
+            return False
+        if lm.platoon is not None and len(lm.platoon.members) >= self.max_size:
+            self.events.add(
+                t,
+                "join_refused",
+                follower,
+                junction_id=junction_id,
+                other_id=leader,
+                platoon_id=lm.platoon.platoon_id,
+                detail="platoon full",
+            )
+            return False
+        if self.in_platoon(follower):
+            self.leave(t, follower, reason="rejoin")
+        if lm.platoon is None:
+            platoon = Platoon(len(self.platoons), junction_id, [leader], created_s=t)
+            self.platoons.append(platoon)
+            self._active.append(platoon)
+            self._set_role(leader, platoon, Role.LEADER)
+        platoon = lm.platoon
+        assert platoon is not None
+        platoon.members.insert(platoon.members.index(leader) + 1, follower)
+        platoon.max_members = max(platoon.max_members, len(platoon.members))
+        self._set_role(follower, platoon, Role.JOINING)
+        self.events.add(
+            t, "join", follower, junction_id=junction_id, other_id=leader, platoon_id=platoon.platoon_id
+        )
+        return True
+
+    def leave(self, t: float, vehicle_id: str, reason: str = "leave", gone: bool = False) -> None:
+        """Take ``vehicle_id`` out of its platoon (both its links break)."""
+        m = self._members.get(vehicle_id)
+        if m is None or m.platoon is None:
+            return
+        platoon = m.platoon
+        i = platoon.members.index(vehicle_id)
+        self.events.add(
+            t,
+            "exit" if gone else "leave",
+            vehicle_id,
+            junction_id=platoon.junction_id,
+            platoon_id=platoon.platoon_id,
+            detail=reason,
+        )
+        if i + 1 < len(platoon.members):
+            self._split(t, platoon, i + 1, reason)
+        if i > 0:
+            self._split(t, platoon, i, reason, gone=gone)
+        elif len(platoon.members) == 1:
+            self._end(t, platoon)
+        self._set_role(vehicle_id, None, Role.ALONE)
+        m.platooned = False
+        m.gap_m = None
+
+    def on_exit(self, t: float, vehicle_id: str) -> None:
+        """``vehicle_id`` left the network."""
+        if self.in_platoon(vehicle_id):
+            self.leave(t, vehicle_id, reason="exit", gone=True)
+        self._members.pop(vehicle_id, None)
+
+    # ---------------------------------------------------------------- per step
+    def update(self, t: float, routes: Mapping[str, tuple[str, ...]]) -> list[str]:
+        """Apply role switches for this step; returns the platooned followers (η applies to them)."""
+        platooned: list[str] = []
+        get_leader = self.conn.vehicle.getLeader
+        route_index = self.conn.vehicle.getRouteIndex
+        todo = list(self._active)
+        while todo:
+            platoon = todo.pop(0)
+            i = 1
+            while i < len(platoon.members):
+                f, pred = platoon.members[i], platoon.members[i - 1]
+                m = self._members[f]
+                if _diverged(routes[f], route_index(f), routes[pred]):
+                    todo.extend(self._split(t, platoon, i, "routes diverge"))
+                    break
+                found = get_leader(f, self.r1_m)
+                leader, gap = (found[0], found[1]) if found else ("", -1.0)  # libsumo: ("", -1) if none
+                if leader == pred and gap <= self.r1_m:
+                    m.lost_since_s = None
+                    if m.role is Role.JOINING:
+                        self._switch_to_cacc(t, f, platoon, gap)
+                    now = m.role is Role.FOLLOWER and gap <= self.r2_m
+                else:
+                    now = False
+                    if m.role is Role.FOLLOWER:
+                        if m.lost_since_s is None:
+                            m.lost_since_s = t
+                        elif t - m.lost_since_s >= self.lost_timeout_s:
+                            todo.extend(self._split(t, platoon, i, "predecessor no longer ahead"))
+                            break
+                m.gap_m = gap if leader == pred else None
+                if now:
+                    if f not in platoon.ever_platooned:
+                        platoon.ever_platooned.add(f)
+                        if platoon.formed_s is None:
+                            platoon.formed_s = t
+                        self.events.add(
+                            t,
+                            "platooned",
+                            f,
+                            junction_id=platoon.junction_id,
+                            other_id=pred,
+                            platoon_id=platoon.platoon_id,
+                            value=gap,
+                        )
+                    m.platooned_m += self.conn.speed_mps(f) * self.step_length_s
+                    platooned.append(f)
+                m.platooned = now
+                i += 1
+        return platooned
+
+    # ---------------------------------------------------------------- internals
+    def _set_role(self, vehicle_id: str, platoon: Platoon | None, role: Role) -> None:
+        m = self.member(vehicle_id)
+        m.platoon = platoon
+        m.role = role
+        if platoon is not None:
+            m.last_platoon_id = platoon.platoon_id
+            m.last_role = Role.LEADER if role is Role.LEADER else Role.FOLLOWER
+
+    def _switch_to_cacc(self, t: float, f: str, platoon: Platoon, gap_m: float) -> bool:
+        self._release_speed(t, f)
+        if not self._set_type(f, self.cacc_type_id):
+            return False
+        self.member(f).role = Role.FOLLOWER
+        self.cacc_switches += 1
+        self.events.add(
+            t,
+            "cacc_switch",
+            f,
+            junction_id=platoon.junction_id,
+            other_id=self.predecessor(f),
+            platoon_id=platoon.platoon_id,
+            value=gap_m,
+        )
+        return True
+
+    def _set_type(self, vehicle_id: str, type_id: str) -> bool:
+        try:
+            self.conn.vehicle.setType(vehicle_id, type_id)
+        except self.conn.error_types:
+            return False  # the vehicle is gone
+        return True
+
+    def _release(self, t: float, vehicle_id: str, platoon: Platoon, reason: str, gone: bool) -> None:
+        m = self.member(vehicle_id)
+        if m.role is Role.FOLLOWER and not gone:
+            self._set_type(vehicle_id, self.cav_type_id)
+        if m.role in (Role.FOLLOWER, Role.JOINING):
+            self.events.add(
+                t,
+                "release",
+                vehicle_id,
+                junction_id=platoon.junction_id,
+                platoon_id=platoon.platoon_id,
+                detail=reason,
+            )
+        m.platooned = False
+        m.lost_since_s = None
+
+    def _split(self, t: float, platoon: Platoon, i: int, reason: str, gone: bool = False) -> list[Platoon]:
+        """Break the link in front of ``platoon.members[i]``; the tail becomes a platoon of its own.
+
+        Returns the new platoon (in a list, empty when the tail is a single vehicle).
+        """
+        head, tail = platoon.members[:i], platoon.members[i:]
+        first = tail[0]
+        self._release(t, first, platoon, reason, gone=gone and len(tail) == 1)
+        self.events.add(
+            t,
+            "split",
+            first,
+            junction_id=platoon.junction_id,
+            other_id=head[-1],
+            platoon_id=platoon.platoon_id,
+            detail=reason,
+        )
+        platoon.members = head
+        if len(head) == 1:
+            self._set_role(head[0], None, Role.ALONE)
+            self._end(t, platoon)
+        if len(tail) == 1:
+            self._set_role(first, None, Role.ALONE)
+            return []
+        new = Platoon(
+            len(self.platoons), platoon.junction_id, tail, created_s=t, split_from=platoon.platoon_id
+        )
+        new.max_members = len(tail)
+        self.platoons.append(new)
+        self._active.append(new)
+        self._set_role(first, new, Role.LEADER)
+        for member in tail[1:]:
+            self.member(member).platoon = new
+            self.member(member).last_platoon_id = new.platoon_id
+        return [new]
+
+    def _end(self, t: float, platoon: Platoon) -> None:
+        if platoon in self._active:
+            self._active.remove(platoon)
+            platoon.ended_s = t
+            self.events.add(
+                t,
+                "dissolved",
+                platoon.members[0],
+                junction_id=platoon.junction_id,
+                platoon_id=platoon.platoon_id,
+            )
+            if len(platoon.members) == 1:
+                self._set_role(platoon.members[0], None, Role.ALONE)
+
+
+def _diverged(route_f: tuple[str, ...], index_f: int, route_p: tuple[str, ...]) -> bool:
+    """Whether the predecessor does not take the edge the follower takes after its current edge.
+
+    Undecided (False) while the follower is on an edge the predecessor's remaining route does not use,
+    e.g. on the on-ramp before the merge.
+    """
+    if index_f < 0 or index_f >= len(route_f):
+        return False
+    current = route_f[index_f]
+    try:
+        k = route_p.index(current)
+    except ValueError:
+        return False
+    next_f = route_f[index_f + 1] if index_f + 1 < len(route_f) else None
+    next_p = route_p[k + 1] if k + 1 < len(route_p) else None
+    return next_f != next_p

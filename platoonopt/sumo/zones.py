@@ -1,0 +1,181 @@
+"""Edge -> zone lookup for the coordination and cruising zones of every junction.
+
+A :class:`ZoneMap` turns the :class:`~platoonopt.layout.JunctionLayout` segments into *pieces* grouped
+by edge, so that the executor can book zone fuel with one ``edge.getLastStepVehicleIDs`` per zone edge
+and step (plus ``getLanePosition`` only on edges a zone covers in part), and can locate a single
+vehicle (edge, lane position) in every zone it is in.
+
+Internal (junction-crossing) lanes belong to the zone around them: those between two edges of one
+zone, and the lanes crossing the junction itself from either approach onto the merge edge, which
+start the cruising zone (distance past the junction counts from the end of the approach edge, as in
+the layout's ``offset_m``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+from platoonopt.layout import JunctionLayout, ZoneSegment
+from platoonopt.sumo.ledger import COORDINATION, CRUISE
+
+LinksOf = Callable[[str], Sequence[tuple]]  # lane.getLinks(lane_id)
+
+
+@dataclass(frozen=True)
+class ZonePiece:
+    """One segment of one zone: ``zone`` is COORDINATION or CRUISE; ``full`` if it covers its whole edge."""
+
+    zone: int
+    junction_index: int
+    junction_id: str
+    branch: str | None
+    segment: ZoneSegment
+    full: bool
+
+    def distance_m(self, pos_m: float) -> float:
+        """Distance to the junction (coordination) or past it (cruise) at lane position ``pos_m``."""
+        seg = self.segment
+        if self.zone == COORDINATION:
+            return seg.offset_m - (pos_m - seg.start_m)
+        return seg.offset_m + (pos_m - seg.start_m)
+
+
+@dataclass(frozen=True)
+class Location:
+    """Where one vehicle is relative to the zones (``None``: not in such a zone)."""
+
+    junction_id: str | None = None
+    branch: str | None = None
+    dist_to_junction_m: float | None = None
+    cruise_junction_id: str | None = None
+    dist_past_junction_m: float | None = None
+
+
+class ZoneMap:
+    """Zone pieces of all junctions, grouped by edge.
+
+    ``lane_length_m(lane)`` gives a lane's length, ``links_of(lane)`` SUMO's ``lane.getLinks`` and
+    ``lane_count(edge)`` an edge's number of lanes (used to find the internal lanes between zone edges).
+    """
+
+    def __init__(
+        self,
+        junctions: Sequence[JunctionLayout],
+        lane_length_m: Callable[[str], float],
+        links_of: LinksOf,
+        lane_count: Callable[[str], int],
+    ) -> None:
+        def edge_length(edge: str) -> float:
+            return lane_length_m(f"{edge}_0")
+
+        def internal(a: str, b: str) -> list[list[tuple[str, float]]]:
+            return _internal_chains(a, b, links_of, lane_count, lane_length_m)
+
+        pieces: list[ZonePiece] = []
+        for j, layout in enumerate(junctions):
+            jid = layout.junction_id
+            for branch, segments in layout.coordination_zone.items():
+                for seg in segments:
+                    pieces.append(self._piece(COORDINATION, j, jid, branch, seg, edge_length))
+                for a, b in zip(segments, segments[1:], strict=False):
+                    for chain in internal(a.edge_id, b.edge_id):
+                        remaining = b.offset_m + sum(length for _, length in chain)
+                        for lane_id, length in chain:
+                            seg = ZoneSegment(_edge_of(lane_id), 0.0, length, remaining)
+                            pieces.append(ZonePiece(COORDINATION, j, jid, branch, seg, True))
+                            remaining -= length
+            cruise_links = [
+                (approach, layout.merge_edge, 0.0)
+                for approach in dict.fromkeys(layout.approach_edges.values())
+            ]
+            for a, b in zip(layout.cruise_zone, layout.cruise_zone[1:], strict=False):
+                if a.end_m >= edge_length(a.edge_id) - 1e-6:
+                    cruise_links.append((a.edge_id, b.edge_id, a.offset_m + (a.end_m - a.start_m)))
+            for a_edge, b_edge, base in cruise_links:
+                for chain in internal(a_edge, b_edge):
+                    travelled = base
+                    for lane_id, length in chain:
+                        seg = ZoneSegment(_edge_of(lane_id), 0.0, length, travelled)
+                        pieces.append(ZonePiece(CRUISE, j, jid, None, seg, True))
+                        travelled += length
+            for seg in layout.cruise_zone:
+                pieces.append(self._piece(CRUISE, j, jid, None, seg, edge_length))
+        by_edge: dict[str, list[ZonePiece]] = {}
+        for piece in pieces:
+            same = by_edge.setdefault(piece.segment.edge_id, [])
+            if not any(p.zone == piece.zone and p.junction_index == piece.junction_index for p in same):
+                same.append(piece)
+        # cruise pieces first: a vehicle in both kinds of zone ends up booked to the coordination zone
+        self.pieces_by_edge: dict[str, tuple[ZonePiece, ...]] = {
+            e: tuple(sorted(ps, key=lambda p: -p.zone)) for e, ps in by_edge.items()
+        }
+        self.edges: tuple[str, ...] = tuple(self.pieces_by_edge)
+        self.needs_position: dict[str, bool] = {
+            e: not all(p.full for p in ps) for e, ps in self.pieces_by_edge.items()
+        }
+
+    @staticmethod
+    def _piece(
+        zone: int,
+        j: int,
+        jid: str,
+        branch: str | None,
+        seg: ZoneSegment,
+        edge_length_m: Callable[[str], float],
+    ) -> ZonePiece:
+        full = seg.start_m <= 1e-6 and seg.end_m >= edge_length_m(seg.edge_id) - 1e-6
+        return ZonePiece(zone, j, jid, branch, seg, full)
+
+    def locate(self, edge_id: str, pos_m: float) -> Location:
+        """The zones a vehicle at ``pos_m`` on ``edge_id`` is in (first junction of each kind wins)."""
+        pieces = self.pieces_by_edge.get(edge_id)
+        if not pieces:
+            return Location()
+        coord: ZonePiece | None = None
+        cruise: ZonePiece | None = None
+        for p in pieces:
+            if p.full or p.segment.start_m <= pos_m <= p.segment.end_m:
+                if p.zone == COORDINATION and coord is None:
+                    coord = p
+                elif p.zone == CRUISE and cruise is None:
+                    cruise = p
+        return Location(
+            junction_id=coord.junction_id if coord else None,
+            branch=coord.branch if coord else None,
+            dist_to_junction_m=max(coord.distance_m(pos_m), 0.0) if coord else None,
+            cruise_junction_id=cruise.junction_id if cruise else None,
+            dist_past_junction_m=max(cruise.distance_m(pos_m), 0.0) if cruise else None,
+        )
+
+
+def _edge_of(lane_id: str) -> str:
+    return lane_id.rsplit("_", 1)[0]
+
+
+def _internal_chains(
+    from_edge: str,
+    to_edge: str,
+    links_of: LinksOf,
+    lane_count: Callable[[str], int],
+    lane_length_m: Callable[[str], float],
+) -> list[list[tuple[str, float]]]:
+    """Chains of internal lanes (id, length) crossing from ``from_edge`` onto ``to_edge``.
+
+    A link's ``via`` lane may itself continue through further internal lanes (internal junctions);
+    each chain lists them in driving order.
+    """
+    chains: list[list[tuple[str, float]]] = []
+    for k in range(lane_count(from_edge)):
+        for link in links_of(f"{from_edge}_{k}"):
+            to_lane, via = link[0], link[4]
+            if _edge_of(to_lane) != to_edge or not via:
+                continue
+            chain: list[tuple[str, float]] = []
+            lane = via
+            while lane and lane.startswith(":") and len(chain) < 8:
+                chain.append((lane, lane_length_m(lane)))
+                nxt = [lk[4] for lk in links_of(lane) if lk[0] == to_lane]
+                lane = nxt[0] if nxt else ""
+            chains.append(chain)
+    return chains
