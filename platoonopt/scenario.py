@@ -2,10 +2,11 @@
 
 A scenario file has ``name``, optional ``description``, a ``[params]`` table (the scenario's own
 :class:`~platoonopt.params.RunParams` defaults), a road network and demand. The network is either a
-generated ``[corridor]`` (see :mod:`platoonopt.network`) or ``[network] net_file = "x.net.xml"``
+generated ``[corridor]`` (see :mod:`platoonopt.corridor`) or ``[network] net_file = "x.net.xml"``
 (relative to the scenario file) with ``[[junctions]]`` named by their edges. Demand is an O-D table
 (``[demand] od_file``) or ``[[flows]]`` (``from``/``to`` edges or an explicit ``route``, ``vph``).
 ``scenarios/README.md`` documents every key. Mistakes raise :class:`ConfigError` naming the file and key.
+:func:`build_scenario` (implemented in :mod:`platoonopt.build`) writes the SUMO files.
 """
 
 from __future__ import annotations
