@@ -12,9 +12,14 @@ _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
 def _data_dir(name: str) -> Path:
-    for candidate in (_PACKAGE_DIR / "_data" / name, _PACKAGE_DIR.parent / name):
-        if candidate.is_dir():
-            return candidate
+    installed = _PACKAGE_DIR / "_data" / name
+    if installed.is_dir():
+        return installed
+    # A source checkout: only trust the sibling folder when it belongs to this project, not to
+    # whatever else shares the parent directory (site-packages, say).
+    checkout = _PACKAGE_DIR.parent
+    if (checkout / "pyproject.toml").is_file() and (checkout / name).is_dir():
+        return checkout / name
     raise FileNotFoundError(f"platoonopt data folder {name!r} not found next to {_PACKAGE_DIR}")
 
 
