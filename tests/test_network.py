@@ -10,6 +10,7 @@ from platoonopt.corridor import Corridor, CorridorJunction, corridor_junction_sp
 from platoonopt.errors import ConfigError
 from platoonopt.network import (
     JunctionSpec,
+    PlainNetwork,
     compile_network,
     coordination_zone,
     read_network,
@@ -172,3 +173,17 @@ def test_corridor_lane_layout_is_validated() -> None:
     )
     with pytest.raises(ConfigError, match="allowed 2..3"):
         drop.validate("")
+
+
+def test_trucks_may_use_every_lane(net) -> None:
+    lanes = [lane for e in net.getEdges() for lane in e.getLanes()]
+    assert lanes and all(lane.allows("truck") and lane.allows("passenger") for lane in lanes)
+
+
+def test_netconvert_failure_is_a_config_error(cache: Path) -> None:
+    plain = corridor_plain_xml(TWO_JUNCTIONS, 1000.0)
+    nodes = plain.nodes_xml.replace('<node id="start"', '<node id="elsewhere"')
+    broken = PlainNetwork(nodes, plain.edges_xml, plain.connections_xml)
+    with pytest.raises(ConfigError, match="^network: netconvert failed: Error: "):
+        compile_network(broken)
+    assert not [p for p in (cache / "nets").iterdir() if p.name.startswith(".")]
