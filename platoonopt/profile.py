@@ -36,7 +36,10 @@ class CatchUpProfile:
     then the paper's chase (eq. ``Eq.speed_limit``: keep going at V̂f) — accelerate to the cap and hold it
     to the end of the distance, with no final phase (``final_speed_mps`` is what it reaches).
     ``"early"`` means even the slowest admissible profile arrives too soon (only possible after
-    measurement noise); the profile is then that slowest one. Durations in s, speeds in m/s.
+    measurement noise, e.g. a follower left a little fast near the junction); the profile is then that
+    slowest one, or, when not even the change to ``v_end_mps`` fits in ``time_s``, a single phase
+    straight towards ``v_end_mps`` that reaches the end of the distance before ``time_s``.
+    Durations in s, speeds in m/s.
     """
 
     distance_m: float
@@ -145,6 +148,11 @@ def catch_up_profile(
     # Admissible cruise speeds: the two phases fit in time_s (t1 + t3 is convex in v_c) and 0 <= v_c <= cap.
     hi = min(cap, _largest_speed(vs, ve, a, b, t))
     lo = max(0.0, _smallest_speed(vs, ve, a, b, t))
+    if t > 0 and hi < lo:  # not even the speed change to v_end fits in time_s: go straight towards it
+        r = a if ve >= vs else -b
+        if vs * t + 0.5 * r * t * t >= d - 1e-9:
+            tau = _time_to_cover(d, vs, r)
+            return CatchUpProfile(d, t, vs, ve, vs + r * tau, r, 0.0, tau, 0.0, 0.0, "early")
     if t <= 0 or hi < lo or covered(hi) < d - 1e-9:
         return _chase(d, t, vs, ve, a, b, cap)
     if covered(lo) > d + 1e-9:
@@ -158,6 +166,46 @@ def catch_up_profile(
         if hi - lo <= 1e-12:
             break
     return build(0.5 * (lo + hi), "on_time")
+
+
+def speed_command_mps(
+    profile: CatchUpProfile, period_s: float, accel_mps2: float, decel_mps2: float, v_cap_mps: float
+) -> float:
+    """The speed to hold for the next ``period_s`` so the vehicle covers what ``profile`` covers in it.
+
+    A vehicle told to hold u changes speed towards u at its limits (``accel_mps2`` up, ``decel_mps2``
+    down), which is what SUMO does with ``setSpeed``. Inside one phase u is simply the profile's speed
+    at the end of the period; across a phase change (e.g. cruise, then slow down) that would start the
+    change too early, so u is chosen instead to match the distance, found by bisection between the
+    speeds reachable in one period (and within [0, cap]).
+    """
+    period = check_range("period_s", period_s, 0.0, None, lo_open=True)
+    v = profile.v_start_mps
+    target = float(profile.distance_at(period))
+
+    def covered(u: float) -> float:
+        rate = accel_mps2 if u >= v else -decel_mps2
+        tau = min(abs(u - v) / abs(rate), period)
+        return v * tau + 0.5 * rate * tau * tau + (v + rate * tau) * (period - tau)
+
+    # Beyond v ± rate·period the held speed is never reached within the period: no further effect.
+    lo, hi = max(0.0, v - decel_mps2 * period), min(v_cap_mps, v + accel_mps2 * period)
+    if target >= covered(hi):
+        return hi
+    if target <= covered(lo):
+        return lo
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if covered(mid) < target else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _time_to_cover(d: float, v: float, r: float) -> float:
+    """Smallest τ >= 0 with v·τ + r·τ²/2 = d (a solution is known to exist)."""
+    if abs(r) < 1e-15:
+        return d / v
+    disc = max(v * v + 2.0 * r * d, 0.0)
+    return 2.0 * d / (v + math.sqrt(disc)) if v + math.sqrt(disc) > 0 else 0.0
 
 
 def _largest_speed(vs: float, ve: float, a: float, b: float, t: float) -> float:

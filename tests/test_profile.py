@@ -11,7 +11,13 @@ from hypothesis import strategies as st
 
 from platoonopt.errors import ConfigError
 from platoonopt.fuel import FuelModel
-from platoonopt.profile import FuelIntegrator, catch_up_profile, round_trip_fuel_g, shortest_time_s
+from platoonopt.profile import (
+    FuelIntegrator,
+    catch_up_profile,
+    round_trip_fuel_g,
+    shortest_time_s,
+    speed_command_mps,
+)
 
 V0 = 13.4112
 CAP = 17.8816
@@ -99,6 +105,27 @@ def test_early_profile_when_even_the_slowest_arrives_too_soon():
     p = catch_up_profile(10.0, 100.0, V0, V0, 0.5, 1.0, CAP)
     assert p.status == "early"
     assert p.cruise_speed_mps < V0
+
+
+def test_too_fast_to_slow_down_in_time_is_early_and_brakes_towards_the_end_speed():
+    p = catch_up_profile(22.32, 1.57, 15.287, V0, 0.5, 1.0, CAP)
+    assert p.status == "early" and p.accel1_mps2 == -1.0
+    assert float(p.distance_at(p.duration_s)) == pytest.approx(22.32, abs=1e-9)
+    assert p.duration_s < 1.57
+
+
+def test_speed_command_covers_the_profile_distance_over_one_period():
+    # inside a phase the command is the profile's speed at the end of the period
+    p = catch_up_profile(1000.0, 64.0, V0, V0, 0.5, 1.0, CAP)
+    assert speed_command_mps(p, 1.0, 0.5, 1.0, CAP) == pytest.approx(V0 + 0.5, abs=1e-9)
+    # across cruise -> slow-down the held speed matches the distance, not the end speed
+    q = catch_up_profile(37.61, 2.57, 15.361, V0, 0.5, 1.0, CAP)
+    assert q.cruise_s < 1.0 < q.duration_s
+    u = speed_command_mps(q, 1.0, 0.5, 1.0, CAP)
+    tau = (15.361 - u) / 1.0
+    held = 15.361 * tau - 0.5 * tau * tau + u * (1.0 - tau)
+    assert held == pytest.approx(float(q.distance_at(1.0)), abs=1e-9)
+    assert float(q.speed_at(1.0)) < u < 15.361
 
 
 def test_shortest_time_is_the_feasibility_boundary():

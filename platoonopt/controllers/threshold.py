@@ -1,0 +1,252 @@
+"""The paper's threshold policy (section "Upper Level Coordination"), on plain observations.
+
+At each junction the leader of a newly detected CAV is the previous CAV detected at either of the
+junction's detectors. If the headway h = t_f − t_l is below the junction's threshold r, the follower
+is coordinated: it targets the leader's scheduled junction arrival t_l + D1/V0 (eq.
+``Eq.leading_arrival_time``). Headways below r chain: the k-th trailing member of a platoon targets
+the platoon leader's scheduled arrival plus k·``platoon_gap_s``. A leader already past the junction
+(h >= D1/V0) changes nothing.
+
+Departures from the paper, and why: the paper sets the follower's speed to the constant average
+V_f = D1/(D1/V0 − h); a real truck must accelerate to it and slow to its leader's speed at the
+junction. So every control tick the follower's speed is re-planned from its measured state
+(distance to the junction, speed, time left) with :func:`platoonopt.profile.catch_up_profile`, and the
+speed that covers the profile's distance over the next control period is commanded
+(:func:`platoonopt.profile.speed_command_mps`); it then arrives on time despite the acceleration
+phase. When no profile under the cap V̂f arrives on time, the follower keeps chasing at
+V̂f (eq. ``Eq.speed_limit``), through the coordination zone and after the junction.
+
+After the junction a coordinated follower closes on its predecessor (speed = predecessor speed plus
+the spacing error over ``closing_time_s``, capped at V̂f) until the executor reports it platooned
+(within r2; the executor alone decides when it is within r1 and switches it to CACC), then its speed
+is released. It is also released when it leaves the cruising zone, when its predecessor leaves the
+network or the cruising zone first, or when it ends up ahead of its predecessor (then it also leaves
+the platoon). Vehicles that exit are forgotten.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from platoonopt.controllers.base import (
+    Command,
+    ControlContext,
+    DetectionEvent,
+    JoinPlatoon,
+    LeavePlatoon,
+    Observation,
+    ReleaseSpeed,
+    SetSpeed,
+    VehicleState,
+    register_controller,
+)
+from platoonopt.errors import ConfigError, check_range
+from platoonopt.params import BOUNDS, RunParams
+from platoonopt.profile import CatchUpProfile, catch_up_profile, speed_command_mps
+
+_DEFAULTS = RunParams()
+
+
+@dataclass(frozen=True)
+class _Detection:
+    """The latest CAV detected at a junction, and the platoon it heads or joined."""
+
+    vehicle_id: str
+    time_s: float
+    platoon_leader_id: str
+    platoon_leader_time_s: float
+    member_index: int  # 0: platoon leader, k: k-th trailing member
+
+
+@dataclass
+class _Plan:
+    """A coordinated follower: whom it follows at which junction, and when it must arrive there."""
+
+    vehicle_id: str
+    junction_id: str
+    predecessor_id: str
+    platoon_leader_id: str
+    member_index: int
+    target_time_s: float
+    after_junction: bool = False
+    seen_cruising: bool = False
+
+
+class ThresholdController:
+    """Coordinate a follower when its headway to the previous CAV is below the threshold r.
+
+    Args:
+        threshold_s: r (s) at every junction; ``None`` uses each junction's ``JunctionInfo.threshold_s``.
+        platoon_gap_s: arrival spacing behind the vehicle ahead in the platoon (``RunParams.platoon_gap_s``).
+        max_platoon_size: largest platoon, leader included; the next CAV starts a new one.
+        closing_time_s: time constant of closing the remaining spacing after the junction.
+    """
+
+    name = "threshold"
+
+    def __init__(
+        self,
+        threshold_s: float | None = None,
+        platoon_gap_s: float = _DEFAULTS.platoon_gap_s,
+        max_platoon_size: int = _DEFAULTS.max_platoon_size,
+        closing_time_s: float = 5.0,
+    ) -> None:
+        b = BOUNDS["threshold_s"]
+        self.threshold_s = None
+        if threshold_s is not None:
+            self.threshold_s = check_range("threshold_s", threshold_s, b.lo, b.hi)
+        b = BOUNDS["platoon_gap_s"]
+        self.platoon_gap_s = check_range("platoon_gap_s", platoon_gap_s, b.lo, b.hi)
+        b = BOUNDS["max_platoon_size"]
+        size = check_range("max_platoon_size", max_platoon_size, b.lo, b.hi)
+        if size != int(size):
+            raise ConfigError("max_platoon_size", f"expected an integer, got {max_platoon_size!r}")
+        self.max_platoon_size = int(size)
+        self.closing_time_s = check_range("closing_time_s", closing_time_s, 0.0, 600.0, lo_open=True)
+        self._context: ControlContext | None = None
+        self._last: dict[str, _Detection] = {}
+        self._plans: dict[str, _Plan] = {}
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self, context: ControlContext) -> None:
+        self._context = context
+        self._last = {}
+        self._plans = {}
+
+    def threshold_for(self, junction_id: str) -> float:
+        """The threshold r (s) in force at ``junction_id``."""
+        if self.threshold_s is not None:
+            return self.threshold_s
+        return self._ctx().junction(junction_id).threshold_s
+
+    def decide(self, observation: Observation) -> Sequence[Command]:
+        self._ctx()
+        commands: list[Command] = []
+        self._forget_exited(observation.exited, commands)
+        for passage in observation.passages:
+            plan = self._plans.get(passage.vehicle_id)
+            if plan is not None and plan.junction_id == passage.junction_id:
+                plan.after_junction = True
+        for event in sorted(observation.detections, key=lambda e: (e.time_s, e.junction_id, e.vehicle_id)):
+            self._on_detection(event, commands)
+        for vehicle_id in sorted(self._plans):
+            self._steer(self._plans[vehicle_id], observation, commands)
+        return commands
+
+    @property
+    def active_plans(self) -> dict[str, tuple[str, str, float]]:
+        """Coordinated followers: vehicle id -> (junction id, predecessor id, target arrival time s)."""
+        return {v: (p.junction_id, p.predecessor_id, p.target_time_s) for v, p in sorted(self._plans.items())}
+
+    # ------------------------------------------------------------------ decisions
+    def _ctx(self) -> ControlContext:
+        if self._context is None:
+            raise RuntimeError("ThresholdController.reset(context) must be called before decide()")
+        return self._context
+
+    def _forget_exited(self, exited: Sequence[str], commands: list[Command]) -> None:
+        gone = set(exited)
+        for vehicle_id in sorted(gone):
+            self._plans.pop(vehicle_id, None)
+        for vehicle_id, plan in sorted(self._plans.items()):
+            if plan.predecessor_id in gone:
+                commands.append(ReleaseSpeed(vehicle_id))
+                del self._plans[vehicle_id]
+
+    def _on_detection(self, event: DetectionEvent, commands: list[Command]) -> None:
+        ctx = self._ctx()
+        info = ctx.junction(event.junction_id)
+        last = self._last.get(event.junction_id)
+        if last is not None and last.vehicle_id == event.vehicle_id:
+            return  # the same vehicle reported again (e.g. by a second loop): nothing new
+        old = self._plans.pop(event.vehicle_id, None)
+        traverse_s = info.d1_m / ctx.v0_mps
+        headway_s = None if last is None else event.time_s - last.time_s
+        follows = (
+            last is not None
+            and headway_s is not None
+            and headway_s < self.threshold_for(event.junction_id)
+            and headway_s < traverse_s  # otherwise the leader is already past the junction
+            and last.member_index + 1 < self.max_platoon_size
+        )
+        if not follows or last is None:
+            self._last[event.junction_id] = _Detection(event.vehicle_id, event.time_s, event.vehicle_id,
+                                                       event.time_s, 0)
+            if old is not None:
+                commands.append(ReleaseSpeed(event.vehicle_id))
+            return
+        k = last.member_index + 1
+        target = last.platoon_leader_time_s + traverse_s + k * self.platoon_gap_s
+        self._last[event.junction_id] = _Detection(event.vehicle_id, event.time_s, last.platoon_leader_id,
+                                                   last.platoon_leader_time_s, k)
+        self._plans[event.vehicle_id] = _Plan(event.vehicle_id, event.junction_id, last.vehicle_id,
+                                              last.platoon_leader_id, k, target)
+        commands.append(JoinPlatoon(event.vehicle_id, last.vehicle_id, event.junction_id))
+
+    def _steer(self, plan: _Plan, obs: Observation, commands: list[Command]) -> None:
+        state = obs.vehicles.get(plan.vehicle_id)
+        if state is None:
+            return
+        ctx = self._ctx()
+        approaching = (not plan.after_junction and state.junction_id == plan.junction_id
+                       and state.dist_to_junction_m is not None)
+        if approaching:
+            commands.append(SetSpeed(plan.vehicle_id, self._approach_speed(plan, state, obs.time_s)))
+            return
+        cruising = state.cruise_junction_id == plan.junction_id and state.dist_past_junction_m is not None
+        if cruising:
+            plan.after_junction = plan.seen_cruising = True
+        elif not plan.seen_cruising:
+            return  # between the zones (inside the junction itself): keep the last command
+        if state.platooned or not cruising:
+            self._finish(plan, commands)
+            return
+        pred = obs.vehicles.get(plan.predecessor_id)
+        if pred is None or pred.cruise_junction_id != plan.junction_id or pred.dist_past_junction_m is None:
+            self._finish(plan, commands)
+            return
+        spacing_m = pred.dist_past_junction_m - (state.dist_past_junction_m or 0.0)
+        if spacing_m <= 0:  # it ended up ahead of the vehicle it was to follow
+            self._finish(plan, commands)
+            commands.append(LeavePlatoon(plan.vehicle_id))
+            return
+        desired_m = self.platoon_gap_s * pred.speed_mps
+        speed = pred.speed_mps + (spacing_m - desired_m) / self.closing_time_s
+        commands.append(SetSpeed(plan.vehicle_id, min(max(speed, 0.0), ctx.v_cap_mps)))
+
+    def _approach_speed(self, plan: _Plan, state: VehicleState, now_s: float) -> float:
+        """Re-plan the catch-up from the measured state; hold what covers the profile's next period.
+
+        Commands are held for a whole control period, so the follower can end up a little fast near
+        the junction, where the exact profile (arrive on time *and* at V0) no longer exists. Then the
+        end speed is relaxed to the lowest one in (V0, V̂f] that still arrives on time (the vehicle
+        brakes behind its leader after the junction); only when no end speed helps does it chase at
+        V̂f as the paper says.
+        """
+        ctx = self._ctx()
+        distance = max(state.dist_to_junction_m or 0.0, 0.0)
+        left_s = plan.target_time_s - now_s
+        v_now = min(state.speed_mps, ctx.v_cap_mps)
+
+        def plan_to(v_end: float) -> CatchUpProfile:
+            a, b = ctx.accel_mps2, ctx.decel_mps2
+            return catch_up_profile(distance, left_s, v_now, v_end, a, b, ctx.v_cap_mps)
+
+        profile = plan_to(ctx.v0_mps)
+        if profile.status == "late":
+            if plan_to(ctx.v_cap_mps).status == "late":
+                return ctx.v_cap_mps
+            lo, hi = ctx.v0_mps, ctx.v_cap_mps
+            for _ in range(30):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (mid, hi) if plan_to(mid).status == "late" else (lo, mid)
+            profile = plan_to(hi)
+        return speed_command_mps(profile, ctx.control_period_s, ctx.accel_mps2, ctx.decel_mps2, ctx.v_cap_mps)
+
+    def _finish(self, plan: _Plan, commands: list[Command]) -> None:
+        commands.append(ReleaseSpeed(plan.vehicle_id))
+        del self._plans[plan.vehicle_id]
+
+
+register_controller("threshold", ThresholdController)
