@@ -1,0 +1,292 @@
+"""The optimizing controller: optimal pairing and QP speed profiles, re-planned in a receding horizon.
+
+Every call of :meth:`MpcController.decide` (each control period, which includes every new
+detection) re-plans from the measured states: at each junction, the controlled vehicles inside its
+coordination zone are paired optimally (:mod:`platoonopt.controllers.pairing`), each vehicle that must
+change its arrival gets a QP speed profile to its planned junction passage
+(:mod:`platoonopt.controllers.qp`), and its first move -- the profile's speed one control period
+ahead -- is commanded. ``JoinPlatoon`` puts each trailing member behind its predecessor in the plan;
+a changed plan sends ``LeavePlatoon``/``JoinPlatoon``. After the junction speed commands are released
+and the executor's CACC closes the platoon.
+
+Planning deceleration. SUMO burns no fuel below its coasting deceleration, and the executor's
+``setSpeed`` reaches a commanded speed within one SUMO step, so a planned deceleration a is driven as
+a·control_period/step in one step. Planned decelerations are therefore kept at 90 % of the gentlest
+coasting threshold over [v_min, V̂f], scaled by step/period: the vehicle then always drives on the
+fuel polynomial, where the QP's surrogate holds (see :mod:`platoonopt.controllers.nlp` for what the
+exact model would do with hard braking allowed).
+
+Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
+:class:`~platoonopt.controllers.threshold.ThresholdController` runs alongside on the same
+observations, and its commands for that vehicle are used. Counters and decision latencies are
+exposed by :meth:`MpcController.stats`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from platoonopt.controllers.base import (
+    Command,
+    ControlContext,
+    JoinPlatoon,
+    LeavePlatoon,
+    Observation,
+    ReleaseSpeed,
+    SetSpeed,
+    VehicleState,
+    register_controller,
+)
+from platoonopt.controllers.maneuver import ManeuverLimits, arrival_table
+from platoonopt.controllers.pairing import InfeasiblePairing, PairingSettings, PairingVehicle, solve_pairing
+from platoonopt.controllers.qp import FuelSurrogate, ProfileLimits, SpeedProfileQP
+from platoonopt.controllers.threshold import ThresholdController
+from platoonopt.errors import check_range
+from platoonopt.params import BOUNDS, RunParams
+
+_DEFAULTS = RunParams()
+
+
+@dataclass
+class _Passed:
+    """The last controlled vehicle past a junction, and how many platoon members precede it."""
+
+    vehicle_id: str
+    time_s: float
+    route_edges: tuple[str, ...]
+    members_ahead: int
+
+
+class MpcController:
+    """Optimal pairing + QP speed profiles in closed loop, with the threshold rule as fallback.
+
+    Args:
+        v_min_mps: lowest speed a waiting platoon leader may be slowed to.
+        platoon_gap_s: arrival spacing of consecutive members at the junction.
+        max_platoon_size: largest platoon, leader included.
+        n_steps: QP horizon length (steps of T/N, T the time left to the planned passage).
+        jerk_mps3: jerk limit of the planned profiles.
+        grid_step_s: time resolution of meeting times in the pairing.
+        threshold_s: threshold r of the fallback rule (``None``: each junction's own).
+        anchor_window_s: how long a vehicle past the junction can still be joined by planned members.
+    """
+
+    name = "mpc"
+
+    def __init__(
+        self,
+        v_min_mps: float = _DEFAULTS.v_min_mps,
+        platoon_gap_s: float = _DEFAULTS.platoon_gap_s,
+        max_platoon_size: int = _DEFAULTS.max_platoon_size,
+        n_steps: int = 30,
+        jerk_mps3: float = 1.0,
+        grid_step_s: float = 0.1,
+        threshold_s: float | None = None,
+        anchor_window_s: float = 10.0,
+    ) -> None:
+        b = BOUNDS["v_min_mps"]
+        self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
+        b = BOUNDS["platoon_gap_s"]
+        self.platoon_gap_s = check_range("platoon_gap_s", platoon_gap_s, b.lo, b.hi)
+        b = BOUNDS["max_platoon_size"]
+        self.max_platoon_size = int(check_range("max_platoon_size", max_platoon_size, b.lo, b.hi))
+        self.n_steps = int(check_range("n_steps", n_steps, 2, 500))
+        self.jerk_mps3 = check_range("jerk_mps3", jerk_mps3, 0, 100, lo_open=True)
+        self.grid_step_s = check_range("grid_step_s", grid_step_s, 0.01, 5.0)
+        self.anchor_window_s = check_range("anchor_window_s", anchor_window_s, 0, 600)
+        self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
+        self._ctx: ControlContext | None = None
+
+    # ------------------------------------------------------------------ protocol
+    def reset(self, context: ControlContext) -> None:
+        from platoonopt.fuel import FuelModel
+
+        self._ctx = context
+        fuel = context.fuel_model or FuelModel.from_sumo(_DEFAULTS.cav_emission_class)
+        self._fuel = fuel
+        v_min = min(self.v_min_mps, context.v0_mps)
+        self.planning_decel_mps2 = planning_decel_mps2(fuel, context, v_min)
+        # the pairing's windows use 90 % of the acceleration, leaving the jerk-limited QP some slack
+        self._maneuver = ManeuverLimits(v_min, context.v_cap_mps, 0.9 * context.accel_mps2,
+                                        0.9 * self.planning_decel_mps2, context.v0_mps)  # fmt: skip
+        limits = ProfileLimits(
+            v_min, context.v_cap_mps, context.accel_mps2, self.planning_decel_mps2, self.jerk_mps3
+        )
+        self.surrogate = FuelSurrogate.fit(fuel, limits)
+        self._qp = SpeedProfileQP(self.surrogate, limits, self.n_steps)
+        theta = fuel.theta_g_per_m(context.v0_mps)
+        self._settings = {
+            j.junction_id: PairingSettings(
+                self.platoon_gap_s,
+                self.max_platoon_size,
+                context.eta,
+                theta,
+                j.d2_m,
+                dict(j.downstream_m),
+                self.grid_step_s,
+            )  # fmt: skip
+            for j in context.junctions
+        }
+        self._fallback.reset(context)
+        self._routes: dict[str, tuple[str, ...]] = {}
+        self._passed: dict[str, _Passed] = {}
+        self._joined: dict[str, str] = {}  # vehicle -> predecessor we told the executor
+        self._speed_set: set[str] = set()
+        self._fb_join: dict[str, str | None] = {}
+        self._plan_pred: dict[str, str | None] = {}
+        self._counts = dict(decisions=0, pairings=0, pairing_failures=0, solves=0, failures=0, fallbacks=0)
+        self._latency_s: list[float] = []
+        self._qp_s: list[float] = []
+
+    def decide(self, observation: Observation) -> Sequence[Command]:
+        start = time.perf_counter()
+        ctx = self._context()
+        fb_commands = list(self._fallback.decide(observation))
+        for cmd in fb_commands:
+            if isinstance(cmd, JoinPlatoon):
+                self._fb_join[cmd.vehicle_id] = cmd.leader_id
+            elif isinstance(cmd, LeavePlatoon):
+                self._fb_join[cmd.vehicle_id] = None
+        commands: list[Command] = []
+        for event in observation.detections:
+            self._routes[event.vehicle_id] = tuple(event.route_edges)
+        for passage in sorted(observation.passages, key=lambda p: (p.time_s, p.vehicle_id)):
+            self._on_passage(passage.vehicle_id, passage.junction_id, passage.time_s, commands)
+        for vid in observation.exited:
+            for store in (self._routes, self._joined, self._fb_join, self._plan_pred):
+                store.pop(vid, None)
+            self._speed_set.discard(vid)
+        for info in ctx.junctions:
+            zone = sorted(
+                (s for s in observation.vehicles.values()
+                 if s.junction_id == info.junction_id and s.dist_to_junction_m is not None),
+                key=lambda s: s.vehicle_id,
+            )  # fmt: skip
+            if zone:
+                self._plan_junction(info.junction_id, zone, observation.time_s, fb_commands, commands)
+        self._counts["decisions"] += 1
+        self._latency_s.append(time.perf_counter() - start)
+        return commands
+
+    def stats(self) -> dict[str, object]:
+        """Solver counters and decision latency (ms) of the current run."""
+        lat = np.asarray(self._latency_s) * 1e3
+        qp = np.asarray(self._qp_s) * 1e3
+        out: dict[str, object] = dict(self._counts)
+        out["latency_ms_median"] = float(np.median(lat)) if lat.size else float("nan")
+        out["latency_ms_p99"] = float(np.percentile(lat, 99)) if lat.size else float("nan")
+        out["qp_ms_median"] = float(np.median(qp)) if qp.size else float("nan")
+        out["latency_ms"] = lat.tolist()
+        return out
+
+    # ------------------------------------------------------------------ planning
+    def _context(self) -> ControlContext:
+        if self._ctx is None:
+            raise RuntimeError("MpcController.reset(context) must be called before decide()")
+        return self._ctx
+
+    def _on_passage(self, vid: str, jid: str, time_s: float, commands: list[Command]) -> None:
+        last = self._passed.get(jid)
+        pred = self._joined.get(vid)
+        ahead = last.members_ahead + 1 if last is not None and pred == last.vehicle_id else 0
+        self._passed[jid] = _Passed(vid, time_s, self._routes.get(vid, ()), ahead)
+        if vid in self._speed_set:
+            commands.append(ReleaseSpeed(vid))
+            self._speed_set.discard(vid)
+
+    def _plan_junction(
+        self, jid: str, zone: list[VehicleState], now_s: float, fb: list[Command], out: list[Command]
+    ) -> None:
+        ctx = self._context()
+        vehicles, tables = [], {}
+        for s in zone:
+            table = arrival_table(max(s.dist_to_junction_m, 0.0), min(max(s.speed_mps, 0.0), ctx.v_cap_mps),
+                                  self._maneuver, self._fuel)  # fmt: skip
+            tables[s.vehicle_id] = table
+            vehicles.append(PairingVehicle(s.vehicle_id, table, self._routes.get(s.vehicle_id, ())))
+        last = self._passed.get(jid)
+        if last is not None and now_s - last.time_s <= self.anchor_window_s:
+            vehicles.insert(
+                0, PairingVehicle(last.vehicle_id, None, last.route_edges, last.time_s, last.members_ahead)
+            )
+        self._counts["pairings"] += 1
+        try:
+            plan = solve_pairing(now_s, vehicles, self._settings[jid])
+        except InfeasiblePairing:
+            self._counts["pairing_failures"] += 1
+            for s in zone:
+                self._use_fallback(s.vehicle_id, jid, fb, out)
+            return
+        for platoon in plan.platoons:
+            for k, vid in enumerate(platoon.vehicle_ids):
+                if k == 0 and platoon.anchored:
+                    continue
+                pred = platoon.vehicle_ids[k - 1] if k > 0 else None
+                state = next(s for s in zone if s.vehicle_id == vid)
+                table = tables[vid]
+                duration = table.clip(platoon.arrival_s[k] - now_s)
+                at_v0 = abs(state.speed_mps - ctx.v0_mps) < 0.1
+                on_time = at_v0 and abs(duration - table.baseline_duration_s) < 0.5
+                if k == 0 and on_time:  # leading at V0 and on time: no control
+                    self._release(vid, out)
+                    self._set_membership(vid, None, jid, out)
+                    continue
+                self._counts["solves"] += 1
+                speed_now = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
+                profile = self._qp.solve(max(state.dist_to_junction_m, 0.0), duration, speed_now, ctx.v0_mps)
+                self._qp_s.append(profile.solve_time_s)
+                if not profile.ok:
+                    self._counts["failures"] += 1
+                    self._use_fallback(vid, jid, fb, out)
+                    continue
+                speed = min(max(profile.speed_at(ctx.control_period_s), 0.0), ctx.v_cap_mps)
+                out.append(SetSpeed(vid, float(speed)))
+                self._speed_set.add(vid)
+                self._set_membership(vid, pred, jid, out)
+
+    def _use_fallback(self, vid: str, jid: str, fb: list[Command], out: list[Command]) -> None:
+        self._counts["fallbacks"] += 1
+        mine = [c for c in fb if isinstance(c, SetSpeed | ReleaseSpeed) and c.vehicle_id == vid]
+        if mine:
+            out.extend(mine)
+            if isinstance(mine[-1], SetSpeed):
+                self._speed_set.add(vid)
+            else:
+                self._speed_set.discard(vid)
+        else:
+            self._release(vid, out)
+        self._set_membership(vid, self._fb_join.get(vid), jid, out)
+
+    def _release(self, vid: str, out: list[Command]) -> None:
+        if vid in self._speed_set:
+            out.append(ReleaseSpeed(vid))
+            self._speed_set.discard(vid)
+
+    def _set_membership(self, vid: str, pred: str | None, jid: str, out: list[Command]) -> None:
+        current = self._joined.get(vid)
+        if current == pred:
+            return
+        if current is not None:
+            out.append(LeavePlatoon(vid))
+            del self._joined[vid]
+        if pred is not None:
+            out.append(JoinPlatoon(vid, pred, jid))
+            self._joined[vid] = pred
+
+
+def planning_decel_mps2(fuel_model: object, context: ControlContext, v_min_mps: float) -> float:
+    """Largest planned deceleration that stays above SUMO's coasting cut once driven by ``setSpeed``."""
+    decel = context.decel_mps2
+    if getattr(fuel_model, "coasting_cut", False) and hasattr(fuel_model, "coasting_decel_mps2"):
+        speeds = np.linspace(v_min_mps, context.v_cap_mps, 21)
+        gentlest = float(np.min(np.abs(fuel_model.coasting_decel_mps2(speeds))))
+        ratio = context.step_length_s / context.control_period_s
+        decel = min(decel, 0.9 * gentlest * ratio)
+    return decel
+
+
+register_controller("mpc", MpcController)
