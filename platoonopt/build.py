@@ -127,7 +127,13 @@ def build(
             placements.extend(dets)
         departures, routes = dm.generate_departures(_demand_flows(scenario, net), params, seed)
         (tmp / f"{stem}.rou.xml").write_text(
-            dm.routes_xml(departures, routes, params, _speed_limit_mps(scenario, net))
+            dm.routes_xml(
+                departures,
+                routes,
+                params,
+                _speed_limit_mps(scenario, net),
+                {rid: nw.rightmost_through_lane(net, edges) for rid, edges in routes.items()},
+            )
         )
         (tmp / f"{stem}.add.xml").write_text(nw.detectors_xml(placements))
         (tmp / f"{stem}.sumocfg").write_text(sumocfg_xml(stem, params, seed, emissions_output))

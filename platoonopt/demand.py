@@ -184,21 +184,24 @@ def routes_xml(
     routes: Mapping[str, tuple[str, ...]],
     params: RunParams,
     speed_limit_mps: float,
+    truck_lanes: Mapping[str, int] | None = None,
 ) -> str:
     """The routes file: vTypes, named routes and one ``<vehicle>`` per departure.
 
-    Trucks enter on the rightmost lane at their desired speed (insertion waits for room rather than
-    inserting slower); background cars on the best lane at the highest safe speed.
+    Trucks enter at their desired speed (insertion waits for room rather than inserting slower) on
+    ``truck_lanes[route_id]`` (default: the rightmost lane); background cars on SUMO's best lane at
+    the highest safe speed.
     """
+    truck_lanes = truck_lanes or {}
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<routes>", *vtypes_xml(params, speed_limit_mps)]
     for route_id, edges in routes.items():
         lines.append(f"    <route id={quoteattr(route_id)} edges={quoteattr(' '.join(edges))}/>")
     for d in departures:
-        how = (
-            'departLane="first" departSpeed="desired"'
-            if d.type_id == CAV_TYPE_ID
-            else 'departLane="best" departSpeed="max"'
-        )
+        if d.type_id == CAV_TYPE_ID:
+            how = f'departLane="{truck_lanes.get(d.route_id, "first")}" departSpeed="desired"'
+        else:
+            how = 'departLane="best" departSpeed="max"'
+
         lines.append(
             f'    <vehicle id="{d.vehicle_id}" type="{d.type_id}" route={quoteattr(d.route_id)} '
             f'depart="{d.depart_s:.2f}" {how}/>'

@@ -284,6 +284,22 @@ def route_edges(net: Any, from_edge: str, to_edge: str, field: str) -> tuple[str
     return tuple(e.getID() for e in path if e.getFunction() != "internal")
 
 
+def rightmost_through_lane(net: Any, route: tuple[str, ...]) -> int:
+    """The rightmost lane of ``route[0]`` from which a vehicle follows ``route`` furthest in one lane.
+
+    Computed backwards along the route: the lanes of each edge connected to a usable lane of the next;
+    where no lane of an edge continues on a usable lane, any lane connected to the next edge will do
+    (a lane change is unavoidable there). Trucks enter on it, so through trucks never start on an
+    exit-only lane.
+    """
+    lanes = set(range(net.getEdge(route[-1]).getLaneNumber()))
+    for a, b in zip(reversed(route[:-1]), reversed(route[1:]), strict=True):
+        conns = net.getEdge(a).getConnections(net.getEdge(b))
+        onward = {c.getFromLane().getIndex() for c in conns if c.getToLane().getIndex() in lanes}
+        lanes = onward or {c.getFromLane().getIndex() for c in conns}
+    return min(lanes)
+
+
 def check_route(net: Any, edges: tuple[str, ...], field: str) -> tuple[str, ...]:
     """``edges`` if each exists and leads into the next, else :class:`ConfigError`."""
     objs = [_edge(net, e, field, "route") for e in edges]

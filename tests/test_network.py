@@ -15,6 +15,7 @@ from platoonopt.network import (
     coordination_zone,
     read_network,
     resolve_junction,
+    rightmost_through_lane,
     route_edges,
 )
 
@@ -187,3 +188,12 @@ def test_netconvert_failure_is_a_config_error(cache: Path) -> None:
     with pytest.raises(ConfigError, match="^network: netconvert failed: Error: "):
         compile_network(broken)
     assert not [p for p in (cache / "nets").iterdir() if p.name.startswith(".")]
+
+
+def test_trucks_start_on_the_rightmost_lane_that_follows_their_route(net) -> None:
+    # at J1 the two rightmost of 4 lanes lead to the off-ramp and lanes 1..3 continue: lane 1 is shared
+    exiting = route_edges(net, "J1_up0", "J1_off", "f")
+    through = route_edges(net, "J1_up0", "exit", "f")
+    assert rightmost_through_lane(net, exiting) == 0
+    assert rightmost_through_lane(net, through) == 1
+    assert rightmost_through_lane(net, route_edges(net, "J1_on0", "exit", "f")) == 0
