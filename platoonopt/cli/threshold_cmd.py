@@ -1,0 +1,195 @@
+"""``platoonopt threshold``: the analytic ΔF1/ΔF2/ΔTC over headways and the optimal threshold r*.
+
+A thin layer over :mod:`platoonopt.analysis`: options are validated here under their own names, the
+table and r* come from :func:`platoonopt.analysis.threshold_table` and
+:func:`platoonopt.analysis.optimal_threshold`. ``--json`` prints one object; ``--plot`` writes a
+figure atomically.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from typing import Any
+
+import numpy as np
+
+from platoonopt.errors import ConfigError, check_range, describe_range
+from platoonopt.params import BOUNDS, MPH_TO_MPS, RunParams
+
+_DEFAULTS = RunParams()
+DEFAULT_EMISSION_CLASS = "HBEFA3/HDV_D_EU6"
+
+#: option -> (lo, hi, lo_open, hi_open)
+_RANGES: dict[str, tuple[float, float, bool, bool]] = {
+    "--d1-m": (BOUNDS["d1_m"].lo, BOUNDS["d1_m"].hi, True, False),
+    "--d2-m": (BOUNDS["d2_m"].lo, BOUNDS["d2_m"].hi, True, False),
+    "--v0-mps": (BOUNDS["v0_mps"].lo, BOUNDS["v0_mps"].hi, True, False),
+    "--v-cap-mps": (BOUNDS["v_cap_mps"].lo, BOUNDS["v_cap_mps"].hi, True, False),
+    "--eta": (0.0, 1.0, False, True),
+    "--accel-mps2": (BOUNDS["accel_mps2"].lo, BOUNDS["accel_mps2"].hi, True, False),
+    "--decel-mps2": (BOUNDS["decel_mps2"].lo, BOUNDS["decel_mps2"].hi, True, False),
+    "--arrival-rate-vph": (0.0, 36000.0, True, False),
+    "--gap-s": (BOUNDS["platoon_gap_s"].lo, BOUNDS["platoon_gap_s"].hi, False, False),
+    "--max-platoon-size": (2, BOUNDS["max_platoon_size"].hi, False, False),
+    "--grid-step-s": (0.0, 60.0, True, False),
+}
+
+
+def register(subparsers: Any) -> None:
+    parser = subparsers.add_parser(
+        "threshold",
+        help="analytic fuel trade-off over headways and the optimal threshold r*",
+        description=(
+            "Tabulate ΔF1 (coordination zone), ΔF2 = −ηθD2 (cruising) and ΔTC = ΔF1 + ΔF2 in grams over a "
+            "headway grid, and find the threshold r* below which coordinating a follower saves fuel. "
+            "'paper' is the paper's printed ΔF1 (constant speeds, c0 dropped); 'complete' integrates SUMO's "
+            "full fuel rate over the accelerate/cruise/slow-down profile the threshold controller drives."
+        ),
+    )
+    parser.add_argument("--emission-class", default=DEFAULT_EMISSION_CLASS,
+                        help=f"SUMO HBEFA3 class of the trucks (default {DEFAULT_EMISSION_CLASS})")
+    parser.add_argument("--d1-m", type=float, default=_DEFAULTS.d1_m, help="coordination radius D1 (m)")
+    parser.add_argument("--d2-m", type=float, default=_DEFAULTS.d2_m, help="cruising distance D2 (m)")
+    parser.add_argument("--v0-mps", type=float, default=_DEFAULTS.v0_mps,
+                        help=f"cruise speed V0 (m/s, default {_DEFAULTS.v0_mps:.4f} = 30 mph)")
+    parser.add_argument("--v-cap-mps", type=float, default=40 * MPH_TO_MPS,
+                        help=f"catch-up speed cap V̂f (m/s, default {40 * MPH_TO_MPS:.4f} = 40 mph)")
+    parser.add_argument("--eta", type=float, default=0.1,
+                        help="fraction of fuel a trailing truck saves, in [0, 1) (default 0.1)")
+    parser.add_argument("--variant", choices=("paper", "complete"), default="complete",
+                        help="ΔF1 model (default complete)")
+    parser.add_argument("--accel-mps2", type=float, default=_DEFAULTS.accel_mps2,
+                        help=f"catch-up acceleration (complete variant; default {_DEFAULTS.accel_mps2:g})")
+    parser.add_argument("--decel-mps2", type=float, default=_DEFAULTS.decel_mps2,
+                        help=f"deceleration back to V0 (complete variant; default {_DEFAULTS.decel_mps2:g})")
+    parser.add_argument("--arrival-rate-vph", type=float, default=None,
+                        help="CAV arrivals per hour at the junction: minimize expected fuel per vehicle "
+                             "with Poisson arrivals and chained platoons instead of the pair break-even")
+    parser.add_argument("--gap-s", type=float, default=0.0,
+                        help="arrival spacing behind the leader (complete variant; default 0, "
+                             f"simulations use platoon_gap_s = {_DEFAULTS.platoon_gap_s:g})")
+    parser.add_argument("--max-platoon-size", type=int, default=_DEFAULTS.max_platoon_size,
+                        help=f"largest platoon in the Poisson mode (default {_DEFAULTS.max_platoon_size})")
+    parser.add_argument("--grid-step-s", type=float, default=1.0,
+                        help="headway step of the table (s, default 1)")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    parser.add_argument("--plot", metavar="FILE.png", default=None, help="also draw ΔTC(h) to this file")
+    parser.set_defaults(func=run)
+
+
+def _validate(args: argparse.Namespace) -> dict[str, float]:
+    values: dict[str, float] = {}
+    for option, (lo, hi, lo_open, hi_open) in _RANGES.items():
+        raw = getattr(args, option[2:].replace("-", "_"))
+        if raw is None:
+            continue
+        values[option] = check_range(option, raw, lo, hi, lo_open=lo_open, hi_open=hi_open)
+    v0, cap = values["--v0-mps"], values["--v-cap-mps"]
+    if cap <= v0:
+        allowed = describe_range(v0, _RANGES["--v-cap-mps"][1], True, False)
+        raise ConfigError("--v-cap-mps", f"{cap:g} is outside the allowed range {allowed} (above --v0-mps)")
+    return values
+
+
+def _fuel_model(emission_class: str):  # noqa: ANN202 - FuelModel, imported lazily
+    from platoonopt.fuel import HBEFA3_CLASSES, FuelModel
+
+    try:
+        return FuelModel.from_sumo(emission_class)
+    except ConfigError:
+        allowed = "HBEFA3/{" + ", ".join(HBEFA3_CLASSES) + "}"
+        message = f"{emission_class!r} is not a SUMO HBEFA3 class; allowed: {allowed}"
+        raise ConfigError("--emission-class", message) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from platoonopt.analysis import optimal_threshold, threshold_table
+
+    values = _validate(args)
+    if args.plot is not None:
+        from platoonopt.plots.threshold import check_figure_path
+
+        check_figure_path(args.plot)
+    fm = _fuel_model(args.emission_class)
+    common = dict(
+        fuel_model=fm, d1_m=values["--d1-m"], d2_m=values["--d2-m"], v0_mps=values["--v0-mps"],
+        v_cap_mps=values["--v-cap-mps"], eta=values["--eta"], variant=args.variant,
+        accel_mps2=values["--accel-mps2"], decel_mps2=values["--decel-mps2"], gap_s=values["--gap-s"],
+    )
+    result = optimal_threshold(**common, arrival_rate_vph=values.get("--arrival-rate-vph"),
+                               max_platoon_size=int(values["--max-platoon-size"]))
+    table_kw = {k: v for k, v in common.items() if k not in ("fuel_model", "d1_m", "d2_m", "v0_mps",
+                                                             "v_cap_mps", "eta")}
+    pos = (fm, common["d1_m"], common["d2_m"], common["v0_mps"], common["v_cap_mps"], common["eta"])
+    table = threshold_table(_grid(result, values["--grid-step-s"], common["d1_m"] / common["v0_mps"]), *pos,
+                            **table_kw)
+    if args.plot is not None:
+        from platoonopt.plots.threshold import plot_threshold, save_figure_atomic
+
+        top = min(max(result.h_max_s, result.feasible_headway_s) * 1.25, common["d1_m"] / common["v0_mps"])
+        dense = threshold_table(np.linspace(0.0, top * (1 - 1e-9), 801), *pos, **table_kw)
+        save_figure_atomic(plot_threshold(dense, result), args.plot)
+    if args.json:
+        out = {**result.as_dict(), "grid_step_s": values["--grid-step-s"], "plot": args.plot,
+               "table": table.to_dict(orient="records")}
+        print(json.dumps(_finite(out), indent=2, allow_nan=False))
+    else:
+        print(_render(result, table))
+    return 0
+
+
+def _grid(result: Any, step_s: float, t0_s: float) -> np.ndarray:
+    """0, step, ... a couple of steps past the last meeting headway, never at or past D1/V0."""
+    top = max(result.h_max_s, result.feasible_headway_s)
+    n = int(math.ceil(top / step_s)) + 2
+    h = np.arange(n + 1) * step_s
+    return h[h < t0_s]
+
+
+def _finite(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+_CASES = {
+    "interior": "coordinating pays below r and costs fuel above it",
+    "never": "coordinating never saves fuel: do not coordinate",
+    "always": "coordinating saves fuel for every headway that can still meet",
+}
+
+
+def _render(result: Any, table: Any) -> str:
+    p = result.inputs
+    lines = [
+        f"Fuel increments of coordinating a follower: {p['emission_class']}, variant {result.variant}",
+        f"D1 {p['d1_m']:g} m, D2 {p['d2_m']:g} m, V0 {p['v0_mps']:.4g} m/s, V̂f {p['v_cap_mps']:.4g} m/s, "
+        f"η {p['eta']:g}, a {p['accel_mps2']:g} m/s², b {p['decel_mps2']:g} m/s², gap {p['gap_s']:g} s",
+        "",
+        f"{'headway_s':>9}  {'V_f_mps':>8}  {'meets':>5}  {'ΔF1_g':>9}  {'ΔF2_g':>9}  {'ΔTC_g':>9}",
+    ]
+    for row in table.itertuples(index=False):
+        meets = "yes" if row.meets else "no"
+        lines.append(f"{row.headway_s:9.2f}  {row.catch_up_speed_mps:8.3f}  {meets:>5}  "
+                     f"{row.delta_f1_g:9.3f}  {row.delta_f2_g:9.3f}  {row.delta_tc_g:9.3f}")
+    lines += [
+        "",
+        f"h_max (paper, D1/V0 - D1/V̂f) = {result.h_max_s:.3f} s; "
+        f"largest meeting headway ({result.variant}) = {result.feasible_headway_s:.3f} s",
+        f"break-even r* = {result.break_even_s:.3f} s "
+        f"({result.break_even_case}: {_CASES[result.break_even_case]})",
+    ]
+    if result.arrival_rate_vph is not None:
+        lines.append(
+            f"Poisson arrivals {result.arrival_rate_vph:g} CAV/h, platoons up to {p['max_platoon_size']}: "
+            f"optimal r = {result.optimal_threshold_s:.3f} s ({result.case}), "
+            f"expected ΔTC {result.expected_cost_g_per_vehicle:.3f} g per vehicle")
+    return "\n".join(lines)

@@ -1,0 +1,82 @@
+"""ΔTC(h) of coordinating a follower, with the optimal threshold r* and h_max marked."""
+
+from __future__ import annotations
+
+import os
+import uuid
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from platoonopt.errors import ConfigError
+
+if TYPE_CHECKING:
+    import pandas as pd
+    from matplotlib.figure import Figure
+
+    from platoonopt.analysis import ThresholdResult
+
+FORMATS: tuple[str, ...] = ("png", "svg", "pdf")
+
+
+def plot_threshold(table: pd.DataFrame, result: ThresholdResult) -> Figure:
+    """ΔF1, ΔF2 and ΔTC (g) against headway h (s) from a dense :func:`platoonopt.analysis.threshold_table`.
+
+    Vertical lines mark the optimal threshold, the break-even r* (when the two differ), the paper's
+    h_max and, for the ``complete`` variant, its own feasible headway.
+    """
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(7.0, 4.2), layout="constrained")
+    ax = fig.add_subplot()
+    h = table["headway_s"].to_numpy()
+    ax.plot(h, table["delta_tc_g"], color="C0", lw=2.0, label="ΔTC = ΔF1 + ΔF2")
+    ax.plot(h, table["delta_f1_g"], color="C1", lw=1.0, ls="--", label="ΔF1 (coordination zone)")
+    ax.plot(h, table["delta_f2_g"], color="C2", lw=1.0, ls=":", label="ΔF2 (cruising, −ηθD2)")
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    r = result.optimal_threshold_s
+    if result.arrival_rate_vph is None:
+        marks = [(r, "C3", "-", f"break-even r* = {r:.2f} s ({result.case})")]
+    else:
+        marks = [(r, "C3", "-", f"optimal r = {r:.2f} s ({result.case}, {result.arrival_rate_vph:g} CAV/h)")]
+        if not np.isclose(result.break_even_s, r):
+            marks.append((result.break_even_s, "C3", ":", f"break-even r* = {result.break_even_s:.2f} s"))
+    marks.append((result.h_max_s, "0.3", "--", f"h_max = {result.h_max_s:.2f} s"))
+    if not np.isclose(result.feasible_headway_s, result.h_max_s):
+        marks.append((result.feasible_headway_s, "0.5", "-.",
+                      f"feasible limit = {result.feasible_headway_s:.2f} s"))
+    for x, color, style, label in marks:
+        ax.axvline(x, color=color, ls=style, lw=1.2, label=label)
+    inputs = result.inputs
+    ax.set_title(f"{inputs.get('emission_class')} · {result.variant} · D1 {inputs.get('d1_m'):g} m · "
+                 f"D2 {inputs.get('d2_m'):g} m · η {inputs.get('eta'):g}", fontsize=10)
+    ax.set_xlabel("headway h = t_f − t_l (s)")
+    ax.set_ylabel("fuel increment (g)")
+    ax.legend(fontsize=8, loc="best")
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def check_figure_path(path: str | os.PathLike[str], option: str = "--plot") -> Path:
+    """Validate a figure path before any work: a known format and an existing directory."""
+    target = Path(path)
+    fmt = target.suffix.lstrip(".").lower()
+    if fmt not in FORMATS:
+        raise ConfigError(option, f"{str(path)!r} must end in one of {', '.join('.' + f for f in FORMATS)}")
+    if not target.parent.is_dir():
+        raise ConfigError(option, f"directory {str(target.parent)!r} does not exist")
+    return target
+
+
+def save_figure_atomic(fig: Figure, path: str | os.PathLike[str], option: str = "--plot") -> Path:
+    """Write ``fig`` to a temporary name beside ``path`` and rename it: no partial file on failure."""
+    target = check_figure_path(path, option)
+    tmp = target.with_name(f".tmp-{uuid.uuid4().hex[:8]}-{target.name}")
+    try:
+        fig.savefig(tmp, format=target.suffix.lstrip(".").lower(), dpi=150)
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return target
