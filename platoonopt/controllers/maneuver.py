@@ -184,3 +184,25 @@ def _single_option(dist_m: float, vs: float, limits: ManeuverLimits, fuel_model:
         baseline_duration_s=float(duration),
         baseline_fuel_g=fuel,
     )
+
+
+def envelope(*tables: ArrivalTable) -> ArrivalTable:
+    """The cheapest of several maneuver families at every duration (their windows' union).
+
+    Used where any of the shapes may be driven, e.g. gentle decelerations (fuel on the polynomial) and
+    hard ones (wider reach, fuel cut): fuel at each duration of the union grid is the least over the
+    tables whose window holds it. The baseline is the first table's.
+    """
+    durations = np.unique(np.concatenate([t.duration_s for t in tables]))
+    fuel = np.full(durations.shape, np.inf)
+    speed = np.zeros(durations.shape)
+    for t in tables:
+        f = t.delta_fuel_g(durations) + t.baseline_fuel_g
+        better = f < fuel
+        fuel = np.where(better, f, fuel)
+        speed = np.where(better, np.interp(durations, t.duration_s, t.cruise_speed_mps), speed)
+    keep = np.isfinite(fuel)
+    base = tables[0]
+    return ArrivalTable(
+        durations[keep], fuel[keep], speed[keep], base.baseline_duration_s, base.baseline_fuel_g
+    )
