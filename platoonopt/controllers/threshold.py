@@ -13,8 +13,11 @@ junction. So every control tick the follower's speed is re-planned from its meas
 (distance to the junction, speed, time left) with :func:`platoonopt.profile.catch_up_profile`, and the
 speed that covers the profile's distance over the next control period is commanded
 (:func:`platoonopt.profile.speed_command_mps`); it then arrives on time despite the acceleration
-phase. When no profile under the cap V̂f arrives on time, the follower keeps chasing at
-V̂f (eq. ``Eq.speed_limit``), through the coordination zone and after the junction.
+phase. Because a command is held for a whole period, a follower can be left slightly fast just
+before the junction; it then brakes towards V0 (arriving a little early) or, if it would be late,
+relaxes its end speed to the lowest one that still arrives on time. When no profile under the cap
+V̂f arrives on time, the follower keeps chasing at V̂f (eq. ``Eq.speed_limit``), through the
+coordination zone and after the junction.
 
 After the junction a coordinated follower closes on its predecessor (speed = predecessor speed plus
 the spacing error over ``closing_time_s``, capped at V̂f) until the executor reports it platooned
