@@ -287,3 +287,17 @@ def test_bad_input_names_the_field(kwargs, field):
     assert err.value.field == field
     with pytest.raises(ConfigError, match="h_s"):
         delta_f1_g(-1.0, PC, 1000.0, V0, CAP)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    c4=st.floats(1.0, 20.0),
+    eta=st.floats(0.0, 0.3),
+    d2=st.floats(200.0, 8000.0),
+)
+def test_poisson_optimum_tends_to_the_break_even_for_rare_arrivals(c4, eta, d2):
+    fm = FuelModel("HBEFA3/test", 3000.0, 300.0, 0.0, -150.0, c4, 0.0)
+    pair = optimal_threshold(fm, 1000.0, d2, V0, CAP, eta, "paper")
+    rare = optimal_threshold(fm, 1000.0, d2, V0, CAP, eta, "paper", arrival_rate_vph=0.01)
+    assert rare.optimal_threshold_s == pytest.approx(pair.break_even_s, abs=0.01)
+    assert rare.case == pair.break_even_case
