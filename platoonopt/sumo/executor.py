@@ -17,6 +17,7 @@ The simulation is always closed, also on errors; SUMO's errors surface as ``Simu
 from __future__ import annotations
 
 import contextlib
+import inspect
 import sys
 import tempfile
 import time
@@ -72,7 +73,7 @@ def run(
         scen = scenario.with_overrides(dict(overrides)) if overrides else scenario
     else:
         scen = load_scenario(scenario, dict(overrides) if overrides else None)
-    ctrl = resolve_controller(controller, controller_params)
+    ctrl = resolve_controller(controller, controller_params, scen.params)
     with _folder(work_dir) as folder:
         built = build_scenario(scen, folder / "build", seed=seed)
         return execute(
@@ -89,11 +90,23 @@ def run(
 
 
 def resolve_controller(
-    controller: str | Controller, params: Mapping[str, object] | None = None
+    controller: str | Controller,
+    params: Mapping[str, object] | None = None,
+    run_params: RunParams | None = None,
 ) -> Controller:
-    """A controller instance from a registered name (with factory keyword ``params``) or an instance."""
+    """A controller instance from a registered name (with factory keyword ``params``) or an instance.
+
+    Run parameters that are also keyword arguments of the factory (``platoon_gap_s``,
+    ``max_platoon_size``) are passed from ``run_params`` unless ``params`` sets them.
+    """
     if isinstance(controller, str):
-        return make_controller(controller, **dict(params or {}))
+        kwargs = dict(params or {})
+        if run_params is not None:
+            accepted = _factory_keywords(controller)
+            for key in _SHARED_KEYWORDS:
+                if key in accepted and key not in kwargs:
+                    kwargs[key] = getattr(run_params, key)
+        return make_controller(controller, **kwargs)
     if params:
         raise ConfigError("controller_params", "only apply to a controller given by name")
     if not (hasattr(controller, "reset") and hasattr(controller, "decide")):
@@ -253,6 +266,24 @@ def with_baseline(main: RunResult, twin: RunResult) -> RunResult:
         junctions,
         main.platoons,
     )
+
+
+#: RunParams fields handed to controller factories that take them as keyword arguments.
+_SHARED_KEYWORDS = ("platoon_gap_s", "max_platoon_size")
+
+
+def _factory_keywords(name: str) -> set[str]:
+    from platoonopt.controllers import base
+
+    base.controller_names()  # registers the built-in controllers
+    factory = base._REGISTRY.get(name)
+    if factory is None:
+        return set()
+    try:
+        sig = inspect.signature(factory)
+    except (TypeError, ValueError):
+        return set()
+    return {p.name for p in sig.parameters.values() if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)}
 
 
 def _fuel_model(emission_class: str) -> Any:

@@ -90,6 +90,7 @@ class ClosedLoop:
             max_size=params.max_platoon_size,
             step_length_s=self.dt_s,
             release_speed=self._release_speed,
+            v_cap_mps=params.v_cap_mps,
         )
         # per vehicle (by ledger slot)
         self.type_ids: list[str] = []

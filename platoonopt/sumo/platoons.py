@@ -5,8 +5,11 @@ before it (its *predecessor*). A controller's ``JoinPlatoon(f, leader)`` puts ``
 ``leader`` (starting a platoon if ``leader`` is alone). Each step, for every follower:
 
 * ``JOINING`` -> ``FOLLOWER`` when SUMO's leader of ``f`` (``vehicle.getLeader``) is its predecessor
-  and the gap is at most ``r1_m``: ``f`` is switched to the CACC follower vType and any speed command
-  on it is released, so SUMO's CACC model closes the gap to its time gap.
+  and the gap is at most ``r1_m``: ``f`` is switched to the CACC follower vType, any speed command
+  on it is released, and its desired speed is raised to V̂f (``setSpeedFactor(v_cap / lane limit)``),
+  so that SUMO's CACC model closes the gap (the paper's catch-up stage within r1) and then keeps its
+  time gap behind the predecessor. A vType switch alone would keep the truck's desired speed V0, and
+  a follower at V0 behind a leader at V0 never closes in.
 * a ``FOLLOWER`` is *platooned* while that gap is at most ``r2_m`` (the fuel ledger then applies η).
 * the link behind the predecessor breaks -- and ``f`` is released (vType back to the CAV type) --
   when the routes diverge (the edge after ``f``'s current edge differs from the edge the predecessor
@@ -82,6 +85,7 @@ class PlatoonManager:
         max_size: int,
         step_length_s: float,
         release_speed: Callable[[float, str], None],
+        v_cap_mps: float,
         lost_timeout_s: float = 10.0,
     ) -> None:
         self.conn = conn
@@ -94,6 +98,8 @@ class PlatoonManager:
         self.step_length_s = step_length_s
         self.lost_timeout_s = lost_timeout_s
         self._release_speed = release_speed
+        self.v_cap_mps = v_cap_mps
+        self._cav_speed_factor = conn.vehicletype.getSpeedFactor(cav_type_id)
         self._members: dict[str, _Member] = {}
         self.platoons: list[Platoon] = []  # every platoon ever made, in creation order
         self._active: list[Platoon] = []
@@ -216,7 +222,6 @@ class PlatoonManager:
         """``vehicle_id`` left the network."""
         if self.in_platoon(vehicle_id):
             self.leave(t, vehicle_id, reason="exit", gone=True)
-        self._members.pop(vehicle_id, None)
 
     # ---------------------------------------------------------------- per step
     def update(self, t: float, routes: Mapping[str, tuple[str, ...]]) -> list[str]:
@@ -283,6 +288,7 @@ class PlatoonManager:
         self._release_speed(t, f)
         if not self._set_type(f, self.cacc_type_id):
             return False
+        self.conn.vehicle.setSpeedFactor(f, self.v_cap_mps / self.conn.vehicle.getAllowedSpeed(f))
         self.member(f).role = Role.FOLLOWER
         self.cacc_switches += 1
         self.events.add(
@@ -305,8 +311,8 @@ class PlatoonManager:
 
     def _release(self, t: float, vehicle_id: str, platoon: Platoon, reason: str, gone: bool) -> None:
         m = self.member(vehicle_id)
-        if m.role is Role.FOLLOWER and not gone:
-            self._set_type(vehicle_id, self.cav_type_id)
+        if m.role is Role.FOLLOWER and not gone and self._set_type(vehicle_id, self.cav_type_id):
+            self.conn.vehicle.setSpeedFactor(vehicle_id, self._cav_speed_factor)
         if m.role in (Role.FOLLOWER, Role.JOINING):
             self.events.add(
                 t,
