@@ -49,6 +49,11 @@ class ControlContext:
     control_period_s: float
     fuel_model: FuelModel | None = None
     seed: int = 0
+    v_min_mps: float = 0.0
+    r1_m: float = 150.0
+    r2_m: float = 20.0
+    platoon_gap_s: float = 1.0
+    max_platoon_size: int = 10
 
     def junction(self, junction_id: str) -> JunctionInfo:
         for info in self.junctions:
