@@ -112,7 +112,7 @@ def experiments(quick: bool = False, seeds: int = 3) -> tuple[Experiment, ...]:
                 {
                     **ctl,
                     "duration_s": (1000.0,) if quick else (1000.0, THREE_HOURS_S),
-                    "background_ratio": (0.0, 0.1, 0.5, 0.9) if quick else tuple(i / 10 for i in range(10)),
+                    "background_ratio": (0.0, 0.1, 0.9) if quick else tuple(i / 10 for i in range(10)),
                     "threshold_s": thr,
                 },
             ),

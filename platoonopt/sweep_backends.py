@@ -123,7 +123,7 @@ def _execute_dask(specs: Sequence[Any], dask: Any) -> Iterator[tuple[Any, Outcom
             client.submit(run_isolated, spec.to_json(), key=f"platoonopt-run-{spec.run_id}", pure=False): spec
             for spec in specs
         }
-        for future in distributed.as_completed(list(futures)):
+        for future in distributed.as_completed(list(futures), loop=client.loop):
             spec = futures[future]
             try:
                 outcome = decode(*future.result())

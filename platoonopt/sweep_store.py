@@ -109,7 +109,7 @@ class SweepStore:
         try:
             if result is not None:
                 result.save(tmp)
-            (tmp / RUN_FILE).write_text(json.dumps(record, indent=1, sort_keys=True, default=str))
+            (tmp / RUN_FILE).write_text(json.dumps(record, indent=1, default=str))
             if final.exists():
                 trash = self.runs / f"{TMP_PREFIX}old-{run_id}-{uuid.uuid4().hex[:8]}"
                 final.rename(trash)

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 from platoonopt.findings import FUEL, J3, J4, PAPER_FIG5_MIN, THR, fig3_analytic
 from platoonopt.params import RunParams
 from platoonopt.plots.sweep import ok_runs, plot_heatmap, plot_sweep
-from platoonopt.report import paired_change, seed_means
+from platoonopt.report import paired_change
 
 SPREAD_NOTE = "lines: mean over seeds; bands: min-max across seeds"
 
@@ -26,9 +26,11 @@ def _threshold_runs(table: pd.DataFrame) -> pd.DataFrame:
 def fig3(table: pd.DataFrame, params: RunParams | None = None) -> Figure:
     """Total fuel against the threshold, one panel per D2, with the analytic ΔTC overlaid.
 
-    Dashed: the simulated mean at threshold 0 plus N·E[ΔTC](r) (see
-    :func:`platoonopt.findings.fig3_analytic`); dotted vertical: the analytic optimal threshold;
-    grey, right axis: the pair ΔTC(h) of eq. ``Eq:final_fuel_consumption`` ("paper" and "complete").
+    The simulated curve is each run's total fuel minus that of threshold 0 with the same seed (the
+    same demand), so the spread shown is that of the effect, not of the demand. Dashed: the analytic
+    N·E[ΔTC](r) (see :func:`platoonopt.findings.fig3_analytic`); dotted vertical: the analytic
+    optimal threshold; grey, right axis: the pair ΔTC(h) of eq. ``Eq:final_fuel_consumption``
+    ("paper" and "complete" variants).
     """
     data = _threshold_runs(table)
     d2s = sorted(data["d2_m"].unique())
@@ -39,19 +41,14 @@ def fig3(table: pd.DataFrame, params: RunParams | None = None) -> Figure:
     grid = np.sort(data[THR].unique()) if len(data) else np.array([])
     fine = np.linspace(grid.min(), grid.max(), 26) if len(grid) > 1 else grid
     model = fig3_analytic(data, params, fine) if params is not None and len(data) else pd.DataFrame()
+    change = paired_change(data, FUEL) if len(data) else data
     for ax, d2 in zip(axes, d2s, strict=False):
-        part = data[data["d2_m"] == d2].drop(columns=["d2_m"])
-        plot_sweep(part, THR, FUEL, ax=ax, label="simulated (SUMO)")
+        part = change[change["d2_m"] == d2].drop(columns=["d2_m"])
+        plot_sweep(part, THR, f"d_{FUEL}", ax=ax, label="simulated (SUMO)")
+        ax.axhline(0.0, color="0.6", lw=0.8)
         if len(model):
-            base = seed_means(part, [THR], FUEL)
-            ref = (
-                float(base.loc[np.isclose(base[THR], 0.0), "mean"].iloc[0])
-                if (base[THR] == 0).any()
-                else None
-            )
             m = model[model["d2_m"] == d2]
-            if ref is not None:
-                ax.plot(m[THR], ref + m["predicted_change_g"], "k--", lw=1.2, label="analytic: N·E[ΔTC](r)")
+            ax.plot(m[THR], m["predicted_change_g"], "k--", lw=1.2, label="analytic: N·E[ΔTC](r)")
             ax.axvline(
                 float(m["optimal_threshold_s"].iloc[0]),
                 color="k",
@@ -62,8 +59,8 @@ def fig3(table: pd.DataFrame, params: RunParams | None = None) -> Figure:
             _pair_overlay(ax, params, float(d2), fine)
         ax.set_title(f"D2 = {d2:g} m")
         ax.set_xlabel("threshold r (s)")
-        ax.set_ylabel("total fuel (g)")
-        ax.legend(fontsize="x-small", loc="best")
+        ax.set_ylabel("total fuel minus threshold 0, same seed (g)")
+        ax.legend(fontsize="x-small", loc="upper left")
     for ax in axes[len(d2s) :]:
         ax.set_visible(False)
     fig.suptitle(
@@ -100,18 +97,18 @@ def _pair_overlay(ax, params: RunParams, d2_m: float, h_s: np.ndarray) -> None:
 
 
 def fig4a(table: pd.DataFrame) -> Figure:
-    """Total fuel and platoons formed against the threshold (all 5 junctions), per D1; dashed: none."""
+    """Total fuel against no platooning (same seed and D1; dashed zero line) and platoons formed,
+    against the threshold applied at all 5 junctions, one line per D1."""
     data = _threshold_runs(table)
     none = ok_runs(table[table["controller"].astype(str) == "none"])
     fig = Figure(figsize=(12, 4.4), layout="constrained")
     left, right = fig.subplots(1, 2)
-    plot_sweep(data, THR, FUEL, hue="d1_m", ax=left, hue_format="D1 = {value} m")
-    for (d1, part), line in zip(none.groupby("d1_m"), left.get_lines(), strict=False):
-        mean, lo, hi = part[FUEL].mean(), part[FUEL].min(), part[FUEL].max()
-        left.axhline(mean, color=line.get_color(), ls="--", lw=1, label=f"no platooning, D1 = {d1:g} m")
-        left.axhspan(lo, hi, color=line.get_color(), alpha=0.08)
+    pairs = data.merge(none[["d1_m", "seed", FUEL]], on=["d1_m", "seed"], suffixes=("", "_none"))
+    pairs["d_fuel_vs_none_g"] = pairs[FUEL] - pairs[f"{FUEL}_none"]
+    plot_sweep(pairs, THR, "d_fuel_vs_none_g", hue="d1_m", ax=left, hue_format="D1 = {value} m")
+    left.axhline(0.0, color="k", ls="--", lw=1, label="no platooning")
+    left.set_ylabel("total fuel minus no platooning, same seed (g)")
     left.set_xlabel("threshold r at every junction (s)")
-    left.set_ylabel("total fuel (g)")
     left.legend(fontsize="x-small")
     if "platoons_formed" in data.columns:
         plot_sweep(data, THR, "platoons_formed", hue="d1_m", ax=right, hue_format="D1 = {value} m")
