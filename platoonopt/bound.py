@@ -112,7 +112,8 @@ def clairvoyant_bound(
         for cluster in _clusters(vehicles, (max_platoon_size - 1) * platoon_gap_s):
             now = cluster[0][0]
             shifted = [
-                PairingVehicle(v.vehicle_id, _shift(v.table, t - now), v.route_edges) for t, v in cluster
+                PairingVehicle(v.vehicle_id, _shift(v.table, t - now), v.route_edges, order_s=t)
+                for t, v in cluster
             ]  # every table measured from the cluster's first detection
             result = solve_pairing(now, shifted, settings)
             f1 += result.delta_f1_g

@@ -73,6 +73,7 @@ class MpcController:
         grid_step_s: time resolution of meeting times in the pairing.
         threshold_s: threshold r of the fallback rule (``None``: each junction's own).
         anchor_window_s: how long a vehicle past the junction can still be joined by planned members.
+        keep_bonus_g: pairing credit (g) for keeping a link already commanded (hysteresis).
     """
 
     name = "mpc"
@@ -87,6 +88,7 @@ class MpcController:
         grid_step_s: float = 0.1,
         threshold_s: float | None = None,
         anchor_window_s: float = 10.0,
+        keep_bonus_g: float = 5.0,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -98,6 +100,7 @@ class MpcController:
         self.jerk_mps3 = check_range("jerk_mps3", jerk_mps3, 0, 100, lo_open=True)
         self.grid_step_s = check_range("grid_step_s", grid_step_s, 0.01, 5.0)
         self.anchor_window_s = check_range("anchor_window_s", anchor_window_s, 0, 600)
+        self.keep_bonus_g = check_range("keep_bonus_g", keep_bonus_g, 0, 1e6)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
         self._ctx: ControlContext | None = None
 
@@ -128,11 +131,13 @@ class MpcController:
                 j.d2_m,
                 dict(j.downstream_m),
                 self.grid_step_s,
+                self.keep_bonus_g,
             )  # fmt: skip
             for j in context.junctions
         }
         self._fallback.reset(context)
         self._routes: dict[str, tuple[str, ...]] = {}
+        self._detected: dict[str, float] = {}  # vehicle -> detection time (its FIFO rank)
         self._passed: dict[str, _Passed] = {}
         self._joined: dict[str, str] = {}  # vehicle -> predecessor we told the executor
         self._speed_set: set[str] = set()
@@ -154,12 +159,14 @@ class MpcController:
         commands: list[Command] = []
         for event in observation.detections:
             self._routes[event.vehicle_id] = tuple(event.route_edges)
+            self._detected[event.vehicle_id] = event.time_s
         for passage in sorted(observation.passages, key=lambda p: (p.time_s, p.vehicle_id)):
             self._on_passage(passage.vehicle_id, passage.junction_id, passage.time_s, commands)
         for vid in observation.exited:
-            for store in (self._routes, self._joined, self._fb_join, self._plan_pred):
+            for store in (self._routes, self._detected, self._joined, self._fb_join, self._plan_pred):
                 store.pop(vid, None)
             self._speed_set.discard(vid)
+            self._qp.forget(vid)
         for info in ctx.junctions:
             zone = sorted(
                 (s for s in observation.vehicles.values()
@@ -203,11 +210,22 @@ class MpcController:
     ) -> None:
         ctx = self._context()
         vehicles, tables = [], {}
+        d1_m = ctx.junction(jid).d1_m
         for s in zone:
             table = arrival_table(max(s.dist_to_junction_m, 0.0), min(max(s.speed_mps, 0.0), ctx.v_cap_mps),
                                   self._maneuver, self._fuel)  # fmt: skip
             tables[s.vehicle_id] = table
-            vehicles.append(PairingVehicle(s.vehicle_id, table, self._routes.get(s.vehicle_id, ())))
+            vehicles.append(
+                PairingVehicle(
+                    s.vehicle_id,
+                    table,
+                    self._routes.get(s.vehicle_id, ()),
+                    committed_to=self._joined.get(s.vehicle_id),
+                    order_s=self._detected.get(
+                        s.vehicle_id, now_s - (d1_m - s.dist_to_junction_m) / ctx.v0_mps
+                    ),
+                )
+            )
         last = self._passed.get(jid)
         if last is not None and now_s - last.time_s <= self.anchor_window_s:
             vehicles.insert(
@@ -237,7 +255,9 @@ class MpcController:
                     continue
                 self._counts["solves"] += 1
                 speed_now = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
-                profile = self._qp.solve(max(state.dist_to_junction_m, 0.0), duration, speed_now, ctx.v0_mps)
+                profile = self._qp.solve(
+                    max(state.dist_to_junction_m, 0.0), duration, speed_now, ctx.v0_mps, vid
+                )
                 self._qp_s.append(profile.solve_time_s)
                 if not profile.ok:
                     self._counts["failures"] += 1

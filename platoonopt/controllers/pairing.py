@@ -58,6 +58,7 @@ class PairingSettings:
         d2_m: cruising distance after the junction over which platooning counts.
         downstream_m: edge id after the merge -> distance (m) of its start from the junction.
         grid_step_s: target time resolution of meeting times (made to divide ``gap_s``).
+        keep_bonus_g: cost credit for keeping a link a vehicle is already committed to.
     """
 
     gap_s: float
@@ -67,6 +68,7 @@ class PairingSettings:
     d2_m: float
     downstream_m: Mapping[str, float] = field(default_factory=dict)
     grid_step_s: float = 0.1
+    keep_bonus_g: float = 0.0
 
     def __post_init__(self) -> None:
         check_range("gap_s", self.gap_s, 0, None)
@@ -92,7 +94,11 @@ class PairingVehicle:
 
     An *anchor* is the last vehicle that already passed the junction (``passed_at_s`` set, no table),
     so that members still approaching can complete its platoon; ``members_ahead`` counts the
-    platoon members in front of it.
+    platoon members in front of it. ``committed_to`` names the predecessor the vehicle was already
+    told to follow: keeping that link earns ``PairingSettings.keep_bonus_g`` (hysteresis against
+    re-planning churn; 0 makes the pairing the pure fuel optimum). ``order_s`` fixes the vehicle's
+    place in the FIFO order (its detection time, so the order stays put while vehicles manoeuvre);
+    without it, vehicles are ordered by uncoordinated arrival.
     """
 
     vehicle_id: str
@@ -100,6 +106,8 @@ class PairingVehicle:
     route_edges: tuple[str, ...] = ()
     passed_at_s: float | None = None
     members_ahead: int = 0
+    committed_to: str | None = None
+    order_s: float | None = None
 
 
 @dataclass(frozen=True)
@@ -182,6 +190,7 @@ class PairingGrid:
     ahead: np.ndarray
     gap_steps: int
     anchored: bool = False
+    bonus: np.ndarray | None = None
 
 
 def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: PairingSettings) -> PairingGrid:
@@ -191,7 +200,10 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         raise ValueError("at most one anchor (the last vehicle past the junction) per pairing")
     movers = sorted(
         (v for v in vehicles if v.passed_at_s is None),
-        key=lambda v: (v.table.baseline_duration_s, v.vehicle_id),
+        key=lambda v: (
+            v.order_s if v.order_s is not None else now_s + v.table.baseline_duration_s,
+            v.vehicle_id,
+        ),
     )
     ordered = anchors + movers
     step = settings.step_s
@@ -214,8 +226,12 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         single[i, base] = 0.0
         lead[i] = np.where(rel >= v.table.baseline_duration_s - step / 2, member[i], np.inf)
     follow = np.zeros(n)
+    bonus = np.zeros(n)
     for i in range(1, n):
         follow[i] = follow_saving_g(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+        if ordered[i].committed_to is not None and ordered[i].committed_to == ordered[i - 1].vehicle_id:
+            bonus[i] = settings.keep_bonus_g
+            follow[i] -= settings.keep_bonus_g
     ahead = np.array([v.members_ahead for v in ordered], dtype=int)
     return PairingGrid(
         times,
@@ -227,6 +243,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         ahead,
         gap_steps,
         bool(anchors),
+        bonus,
     )
 
 
@@ -309,7 +326,7 @@ def solve_pairing(
             ids.append(grid.vehicle_ids[i])
             times.append(float(grid.times_s[t]))
             f1.append(float(cost))
-            f2.append(float(grid.follow[i]) if k > 0 else 0.0)
+            f2.append(float(grid.follow[i] + grid.bonus[i]) if k > 0 else 0.0)
         f1_total += sum(f1)
         f2_total += sum(f2)
         platoons.append(

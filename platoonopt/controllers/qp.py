@@ -155,7 +155,7 @@ class SpeedProfileQP:
     """The speed-profile QP as one persistent OSQP object (set up once, updated in place per solve)."""
 
     def __init__(
-        self, surrogate: FuelSurrogate, limits: ProfileLimits, n_steps: int = 40, eps: float = 1e-6
+        self, surrogate: FuelSurrogate, limits: ProfileLimits, n_steps: int = 40, eps: float = 1e-4
     ) -> None:
         check_range("n_steps", n_steps, 2, 2000)
         self.surrogate, self.limits, self.n = surrogate, limits, int(n_steps)
@@ -192,13 +192,15 @@ class SpeedProfileQP:
             vals += [1.0, -1.0]
             r += 1
         self._m = r
+        self._warm: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        self._cold = (np.zeros(3 * n), np.zeros(r))
         self._A = sp.csc_matrix((vals, (rows, cols)), shape=(r, 3 * n))
         p0 = self._p_matrix(1.0)
         self._solver = osqp.OSQP()
         l0, u0 = self._bounds(100.0, 10.0, 10.0, 10.0)
         self._solver.setup(
             p0, self._q(1.0, 10.0), self._A, l0, u0, verbose=False, polishing=True,
-            eps_abs=eps, eps_rel=eps, max_iter=20000, warm_starting=True,
+            eps_abs=eps, eps_rel=eps, max_iter=4000, warm_starting=True,
         )  # fmt: skip
 
     def _p_matrix(self, dt: float) -> sp.csc_matrix:
@@ -253,15 +255,28 @@ class SpeedProfileQP:
         hi[j:] = lim.jerk_mps3 * dt * dt
         return lo, hi
 
-    def solve(self, dist_m: float, duration_s: float, speed_mps: float, end_speed_mps: float) -> SpeedProfile:
-        """Plan ``dist_m`` in exactly ``duration_s``, from ``speed_mps`` to ``end_speed_mps``."""
+    def solve(
+        self, dist_m: float, duration_s: float, speed_mps: float, end_speed_mps: float, key: str | None = None
+    ) -> SpeedProfile:
+        """Plan ``dist_m`` in exactly ``duration_s``, from ``speed_mps`` to ``end_speed_mps``.
+
+        With ``key`` (a vehicle id) the solve is warm-started from that key's previous solution, so
+        one object serves many vehicles in a receding horizon; :meth:`forget` drops a key.
+        """
         start = time.perf_counter()
         dt = duration_s / self.n
         lo, hi = self._bounds(dist_m, duration_s, speed_mps, end_speed_mps)
         self._solver.update(Px=self._p_values(dt), q=self._q(dt, speed_mps), l=lo, u=hi)
+        x0, y0 = self._warm.get(key, self._cold) if key is not None else self._cold
+        self._solver.warm_start(x=x0, y=y0)  # never from another problem's (or a failed) iterate
         res = self._solver.solve(raise_error=False)
+        if key is not None and res.info.status == "solved":
+            self._warm[key] = (res.x.copy(), res.y.copy())
         elapsed = time.perf_counter() - start
         return _profile(res.x, res.info.status, dt, self.n, speed_mps, elapsed)
+
+    def forget(self, key: str) -> None:
+        self._warm.pop(key, None)
 
 
 def _profile(x: np.ndarray | None, status: str, dt: float, n: int, v0: float, elapsed: float) -> SpeedProfile:
