@@ -24,6 +24,7 @@ exposed by :meth:`MpcController.stats`.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -235,10 +236,15 @@ class MpcController:
         try:
             plan = solve_pairing(now_s, vehicles, self._settings[jid])
         except InfeasiblePairing:
-            self._counts["pairing_failures"] += 1
-            for s in zone:
-                self._use_fallback(s.vehicle_id, jid, fb, out)
-            return
+            # the detection order can no longer be kept (e.g. vehicles overtook): order by arrival
+            unordered = [dataclasses.replace(v, order_s=None) for v in vehicles]
+            try:
+                plan = solve_pairing(now_s, unordered, self._settings[jid])
+            except InfeasiblePairing:
+                self._counts["pairing_failures"] += 1
+                for s in zone:
+                    self._use_fallback(s.vehicle_id, jid, fb, out)
+                return
         for platoon in plan.platoons:
             for k, vid in enumerate(platoon.vehicle_ids):
                 if k == 0 and platoon.anchored:

@@ -1,0 +1,183 @@
+"""MPC latency, OSQP object vs cvxpy-DPP per solve, surrogate fuel gap vs IPOPT, MPC/threshold wall time.
+
+Run: ``python benchmarks/mpc_latency.py [--duration-s 900] [--no-sumo]``. Prints measurements side
+by side; nothing here is asserted (timing targets live in benchmarks, not in tests).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from platoonopt.controllers.base import (
+    ControlContext,
+    DetectionEvent,
+    JunctionInfo,
+    JunctionPassage,
+    Observation,
+    ReleaseSpeed,
+    SetSpeed,
+    VehicleState,
+)
+from platoonopt.controllers.mpc import MpcController
+from platoonopt.controllers.nlp import SpeedProfileNLP
+from platoonopt.controllers.qp import CvxpySpeedProfileQP, FuelSurrogate, ProfileLimits, SpeedProfileQP
+from platoonopt.fuel import FuelModel
+from platoonopt.params import RunParams
+
+P = RunParams()
+V0, V_CAP, V_MIN = P.v0_mps, P.v_cap_mps, P.v_min_mps
+
+
+def synthetic_latency(duration_s: float = 900.0, headway_s: float = 8.0, seed: int = 0) -> dict[str, object]:
+    """Closed loop on a point-mass plant: Poisson trucks on two approaches of one junction."""
+    rng = np.random.default_rng(seed)
+    departs = np.cumsum(rng.exponential(headway_s, size=int(duration_s / headway_s * 2)))
+    departs = departs[departs < duration_s - 120]
+    trucks = [dict(id=f"t{i}", branch=("main", "ramp")[i % 2], depart=float(t), pos=-1.0, v=V0, target=None)
+              for i, t in enumerate(departs)]  # fmt: skip
+    ctx = ControlContext((JunctionInfo("J1", P.d1_m, P.d2_m, P.threshold_s, {"m0": 0.0}),), V0, V_CAP,
+                         P.accel_mps2, P.decel_mps2, P.eta, P.step_length_s, P.control_period_s,
+                         FuelModel.from_sumo(P.cav_emission_class))  # fmt: skip
+    ctrl = MpcController()
+    ctrl.reset(ctx)
+    now, step = 0.0, P.step_length_s
+    while now < duration_s:
+        dets, passes = [], []
+        for _ in range(int(round(P.control_period_s / step))):
+            now += step
+            for t in trucks:
+                if now < t["depart"]:
+                    continue
+                if t["pos"] < 0:
+                    t["pos"] = 0.0
+                    dets.append(DetectionEvent(t["id"], "J1", t["branch"], now, V0, P.d1_m, ("a", "m0")))
+                    continue
+                target = V0 if t["target"] is None else min(t["target"], V_CAP)
+                new = t["v"] + max(min(target - t["v"], P.accel_mps2 * step), -P.decel_mps2 * step)
+                before = t["pos"]
+                t["pos"] += 0.5 * (t["v"] + new) * step
+                t["v"] = new
+                if before < P.d1_m <= t["pos"]:
+                    passes.append(JunctionPassage(t["id"], "J1", t["branch"], now))
+        states = {t["id"]: VehicleState(t["id"], t["v"], 0.0, "e", "J1", P.d1_m - t["pos"])
+                  for t in trucks if 0 <= t["pos"] < P.d1_m}  # fmt: skip
+        for cmd in ctrl.decide(Observation(now, tuple(dets), tuple(passes), states)):
+            truck = next(t for t in trucks if t["id"] == cmd.vehicle_id)
+            if isinstance(cmd, SetSpeed):
+                truck["target"] = cmd.speed_mps
+            elif isinstance(cmd, ReleaseSpeed):
+                truck["target"] = None
+    return ctrl.stats()
+
+
+def osqp_vs_cvxpy(n_problems: int = 200, seed: int = 0) -> None:
+    fuel = FuelModel.from_sumo(P.cav_emission_class)
+    limits = ProfileLimits(V_MIN, V_CAP, P.accel_mps2, 0.08, 1.0)
+    surrogate = FuelSurrogate.fit(fuel, limits)
+    print(
+        f"surrogate fit ({P.cav_emission_class}, v in [{V_MIN:.2f}, {V_CAP:.2f}] m/s, "
+        f"a in [-0.08, 0.5] m/s²): rmse {surrogate.rmse_mg_s:.1f} mg/s, "
+        f"max {surrogate.max_abs_err_mg_s:.1f} mg/s, mean rate {surrogate.mean_rate_mg_s:.1f} mg/s "
+        f"({100 * surrogate.rmse_mg_s / surrogate.mean_rate_mg_s:.2f} %)"
+    )
+    rng = np.random.default_rng(seed)
+    problems = [(1000.0, float(rng.uniform(68.0, 88.0)), V0, V0) for _ in range(n_problems)]
+    for n_steps in (20, 40):
+        qp = SpeedProfileQP(surrogate, limits, n_steps)
+        cq = CvxpySpeedProfileQP(surrogate, limits, n_steps)
+        first = cq.solve(*problems[0]).solve_time_s
+        t_osqp, t_cvx, diff = [], [], 0.0
+        for prob in problems:
+            a = qp.solve(*prob, key="bench")
+            b = cq.solve(*prob)
+            t_osqp.append(a.solve_time_s)
+            t_cvx.append(b.solve_time_s)
+            if a.ok and b.ok:
+                diff = max(diff, float(np.max(np.abs(a.speed_mps - b.speed_mps))))
+        o_med, o_p99 = 1e3 * np.median(t_osqp), 1e3 * np.percentile(t_osqp, 99)
+        c_med, c_p99 = 1e3 * np.median(t_cvx), 1e3 * np.percentile(t_cvx, 99)
+        print(
+            f"N={n_steps:3d}: OSQP object median {o_med:.3f} ms (p99 {o_p99:.3f}) | cvxpy DPP median "
+            f"{c_med:.3f} ms (p99 {c_p99:.3f}, first {1e3 * first:.1f}) | ratio {c_med / o_med:.1f}x | "
+            f"max speed diff {diff:.2e} m/s"
+        )
+
+
+def surrogate_gap() -> None:
+    print("fuel of the QP profile vs the IPOPT profile, both evaluated with the exact SUMO rate (1000 m):")
+    print(
+        f"{'class':18s} {'decel':>6s} {'T_s':>6s} {'qp_g':>9s} {'ipopt_g':>9s} {'gap_%':>7s} {'ipopt_ms':>9s}"
+    )
+    for cls in ("HBEFA3/HDV_D_EU6", "HBEFA3/HDV", "HBEFA3/PC_G_EU4"):
+        fuel = FuelModel.from_sumo(cls)
+        for decel in (0.08, 1.0):
+            limits = ProfileLimits(V_MIN, V_CAP, P.accel_mps2, decel, 1.0)
+            qp = SpeedProfileQP(FuelSurrogate.fit(fuel, limits), limits, 30)
+            nlp = SpeedProfileNLP(fuel, limits, 30)
+            for duration in (66.0, 74.56, 90.0):
+                q = qp.solve(1000.0, duration, V0, V0)
+                r = nlp.solve(1000.0, duration, V0, V0, initial=q)
+                if not (q.ok and r.ok):
+                    print(f"{cls:18s} {decel:6.2f} {duration:6.2f}  qp {q.status}, ipopt {r.status[:40]}")
+                    continue
+                fq, fr = q.fuel_g(fuel), r.fuel_g(fuel)
+                print(
+                    f"{cls:18s} {decel:6.2f} {duration:6.2f} {fq:9.3f} {fr:9.3f} {100 * (fq - fr) / fr:7.3f} "
+                    f"{1e3 * r.solve_time_s:9.1f}"
+                )
+
+
+def sumo_wall_ratio(duration_s: float) -> None:
+    from platoonopt.sumo.executor import run
+
+    overrides = {"duration_s": duration_s}
+    walls = {}
+    for name in ("threshold", "mpc"):
+        ctrl = MpcController() if name == "mpc" else name
+        start = time.perf_counter()
+        result = run("single-junction", ctrl, seed=0, overrides=overrides)
+        walls[name] = time.perf_counter() - start
+        print(
+            f"{name:9s} wall {walls[name]:7.2f} s  total_fuel_g {result.summary['total_fuel_g']:.1f}  "
+            f"platoons {result.summary.get('platoons_formed')}"
+        )
+        if name == "mpc":
+            stats = ctrl.stats()
+            print(
+                f"          decision latency median {stats['latency_ms_median']:.2f} ms, "
+                f"p99 {stats['latency_ms_p99']:.2f} ms; solves {stats['solves']}, "
+                f"failures {stats['failures']}, fallbacks {stats['fallbacks']}"
+            )
+    print(
+        f"wall-time ratio mpc / threshold on single-junction ({duration_s:g} s): "
+        f"{walls['mpc'] / walls['threshold']:.2f}"
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--duration-s", type=float, default=900.0)
+    parser.add_argument("--no-sumo", action="store_true", help="skip the closed-loop SUMO runs")
+    args = parser.parse_args()
+    stats = synthetic_latency(args.duration_s)
+    print(
+        f"synthetic closed loop ({args.duration_s:g} s, one junction): decision latency median "
+        f"{stats['latency_ms_median']:.2f} ms, p99 {stats['latency_ms_p99']:.2f} ms over "
+        f"{stats['decisions']} decisions; "
+        f"QP median {stats['qp_ms_median']:.3f} ms; solves {stats['solves']}, failures {stats['failures']}, "
+        f"fallbacks {stats['fallbacks']}"
+    )
+    osqp_vs_cvxpy()
+    surrogate_gap()
+    if not args.no_sumo:
+        try:
+            sumo_wall_ratio(args.duration_s)
+        except Exception as exc:  # report, do not hide: the executor may be mid-change
+            print(f"SUMO runs failed: {type(exc).__name__}: {exc}")
+
+
+if __name__ == "__main__":
+    main()
