@@ -167,22 +167,41 @@ class ClosedLoop:
         self.teleports += sim.getStartingTeleportNumber()
 
     def _book_zones(self) -> None:
-        conn, ledger = self.conn, self.ledger
-        for edge in self.zones.edges:
+        conn, ledger, zones = self.conn, self.ledger, self.zones
+        for edge in zones.edges:
             ids = conn.edge_vehicle_ids(edge)
             if not ids:
                 continue
             slots = ledger.slots(ids)
             pos = None
-            if self.zones.needs_position[edge]:
+            if zones.needs_position[edge]:
                 pos = np.fromiter(map(conn.lane_position_m, ids), dtype=float, count=len(ids))
-            for piece in self.zones.pieces_by_edge[edge]:
+            for piece in zones.pieces_by_edge[edge]:
                 if piece.full or pos is None:
                     inside = slots
                 else:
                     seg = piece.segment
                     inside = slots[(pos >= seg.start_m) & (pos <= seg.end_m)]
-                ledger.book_zone(piece.zone, piece.junction_index, inside)
+                ledger.set_members(piece.z, inside)
+        # split the steps in which vehicles crossed a zone boundary by the distance on each side
+        step_m = self.dt_s
+        for z, entered, left in ledger.crossings():
+            for slots, entering in ((entered, True), (left, False)):
+                if not slots.size:
+                    continue
+                fraction = np.empty(slots.size)
+                for k, slot in enumerate(slots):
+                    v = ledger.ids[slot]
+                    moved = conn.speed_mps(v) * step_m
+                    edge, pos = conn.road_id(v), conn.lane_position_m(v)
+                    if moved <= 1e-9:
+                        fraction[k] = 1.0 if entering else 0.0
+                    elif entering:
+                        into = zones.distance_into_m(z, edge, pos)
+                        fraction[k] = 1.0 if into is None else into / moved
+                    else:
+                        fraction[k] = 1.0 - zones.distance_beyond_m(z, edge, pos) / moved
+                ledger.set_inside_fraction(z, slots, fraction)
 
     def _on_depart(self, v: str, t: float) -> None:
         slot = self.ledger.add(v)

@@ -17,7 +17,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 from platoonopt.layout import JunctionLayout, ZoneSegment
-from platoonopt.sumo.ledger import COORDINATION, CRUISE
+from platoonopt.sumo.ledger import COORDINATION, CRUISE, zone_index
 
 LinksOf = Callable[[str], Sequence[tuple]]  # lane.getLinks(lane_id)
 
@@ -32,6 +32,18 @@ class ZonePiece:
     branch: str | None
     segment: ZoneSegment
     full: bool
+    zone_length_m: float  # length of the whole zone this piece belongs to (of its branch)
+
+    @property
+    def z(self) -> int:
+        """Index of the piece's zone among all zones (:func:`~platoonopt.sumo.ledger.zone_index`)."""
+        return zone_index(self.zone, self.junction_index)
+
+    def distance_into_m(self, pos_m: float) -> float:
+        """Distance driven inside the zone since its start (detector or junction)."""
+        if self.zone == COORDINATION:
+            return self.zone_length_m - self.distance_m(pos_m)
+        return self.distance_m(pos_m)
 
     def distance_m(self, pos_m: float) -> float:
         """Distance to the junction (coordination) or past it (cruise) at lane position ``pos_m``."""
@@ -73,17 +85,23 @@ class ZoneMap:
             return _internal_chains(a, b, links_of, lane_count, lane_length_m)
 
         pieces: list[ZonePiece] = []
+        self.junctions = tuple(junctions)
+        self.cruise_length_m: list[float] = []
         for j, layout in enumerate(junctions):
             jid = layout.junction_id
+            last = layout.cruise_zone[-1] if layout.cruise_zone else None
+            cruise_len = last.offset_m + (last.end_m - last.start_m) if last else 0.0
+            self.cruise_length_m.append(cruise_len)
             for branch, segments in layout.coordination_zone.items():
+                coord_len = segments[0].offset_m
                 for seg in segments:
-                    pieces.append(self._piece(COORDINATION, j, jid, branch, seg, edge_length))
+                    pieces.append(self._piece(COORDINATION, j, jid, branch, seg, edge_length, coord_len))
                 for a, b in zip(segments, segments[1:], strict=False):
                     for chain in internal(a.edge_id, b.edge_id):
                         remaining = b.offset_m + sum(length for _, length in chain)
                         for lane_id, length in chain:
                             seg = ZoneSegment(_edge_of(lane_id), 0.0, length, remaining)
-                            pieces.append(ZonePiece(COORDINATION, j, jid, branch, seg, True))
+                            pieces.append(ZonePiece(COORDINATION, j, jid, branch, seg, True, coord_len))
                             remaining -= length
             cruise_links = [
                 (approach, layout.merge_edge, 0.0)
@@ -97,10 +115,10 @@ class ZoneMap:
                     travelled = base
                     for lane_id, length in chain:
                         seg = ZoneSegment(_edge_of(lane_id), 0.0, length, travelled)
-                        pieces.append(ZonePiece(CRUISE, j, jid, None, seg, True))
+                        pieces.append(ZonePiece(CRUISE, j, jid, None, seg, True, cruise_len))
                         travelled += length
             for seg in layout.cruise_zone:
-                pieces.append(self._piece(CRUISE, j, jid, None, seg, edge_length))
+                pieces.append(self._piece(CRUISE, j, jid, None, seg, edge_length, cruise_len))
         by_edge: dict[str, list[ZonePiece]] = {}
         for piece in pieces:
             same = by_edge.setdefault(piece.segment.edge_id, [])
@@ -115,6 +133,10 @@ class ZoneMap:
             e: not all(p.full for p in ps) for e, ps in self.pieces_by_edge.items()
         }
 
+        self._by_zone_edge: dict[tuple[int, str], ZonePiece] = {
+            (p.z, e): p for e, ps in self.pieces_by_edge.items() for p in ps
+        }
+
     @staticmethod
     def _piece(
         zone: int,
@@ -123,9 +145,40 @@ class ZoneMap:
         branch: str | None,
         seg: ZoneSegment,
         edge_length_m: Callable[[str], float],
+        zone_length_m: float,
     ) -> ZonePiece:
         full = seg.start_m <= 1e-6 and seg.end_m >= edge_length_m(seg.edge_id) - 1e-6
-        return ZonePiece(zone, j, jid, branch, seg, full)
+        return ZonePiece(zone, j, jid, branch, seg, full, zone_length_m)
+
+    def distance_into_m(self, z: int, edge_id: str, pos_m: float) -> float | None:
+        """How far into zone ``z`` a vehicle at ``pos_m`` on ``edge_id`` is (``None``: not inside)."""
+        piece = self._by_zone_edge.get((z, edge_id))
+        if piece is None:
+            return None
+        return piece.distance_into_m(pos_m)
+
+    def distance_beyond_m(self, z: int, edge_id: str, pos_m: float) -> float:
+        """How far past the end of zone ``z`` a vehicle that just left it is.
+
+        Past a coordination zone: its distance past the junction (cruise zone or downstream edges).
+        Past a cruising zone: distance past the junction minus the zone's length. A vehicle that
+        left along another road (an off-ramp) is taken to have left at its current edge's start.
+        """
+        j, kind = divmod(z, 2)
+        layout = self.junctions[j]
+        if kind == 0:  # coordination zone: ends at the junction
+            piece = self._by_zone_edge.get((z + 1, edge_id))
+            if piece is not None:
+                return max(piece.distance_m(pos_m), 0.0)
+            if edge_id in layout.downstream_m:
+                return layout.downstream_m[edge_id] + pos_m
+            return max(pos_m, 0.0)
+        piece = self._by_zone_edge.get((z, edge_id))
+        if piece is not None:  # same edge, beyond the end of a partial piece
+            return max(piece.distance_m(pos_m) - self.cruise_length_m[j], 0.0)
+        if edge_id in layout.downstream_m:
+            return max(layout.downstream_m[edge_id] + pos_m - self.cruise_length_m[j], 0.0)
+        return max(pos_m, 0.0)
 
     def locate(self, edge_id: str, pos_m: float) -> Location:
         """The zones a vehicle at ``pos_m`` on ``edge_id`` is in (first junction of each kind wins)."""
