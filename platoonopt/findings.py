@@ -156,6 +156,15 @@ def _fig3_vs_analytic(fig: str, data: pd.DataFrame, means: pd.DataFrame, params:
 # --- Fig. 4 ---------------------------------------------------------------------------------------
 
 
+def with_none(runs: pd.DataFrame, none: pd.DataFrame) -> pd.DataFrame:
+    """``runs`` joined with the uncoordinated run of the same seed (column ``total_fuel_g_none``).
+
+    Without a controller D1 only moves the detectors, so one uncoordinated run per seed serves every
+    D1; when the uncoordinated runs were made per D1, they are matched on D1 too."""
+    keys = ["d1_m", "seed"] if "d1_m" in none.columns and none["d1_m"].notna().any() else ["seed"]
+    return runs.merge(none[[*keys, FUEL]], on=keys, suffixes=("", "_none"))
+
+
 def fig4a(table: pd.DataFrame) -> list[Finding]:
     fig = "Fig. 4a"
     data = _thr(table)
@@ -170,7 +179,7 @@ def fig4a(table: pd.DataFrame) -> list[Finding]:
     ]
     none = ok_runs(table[table["controller"].astype(str) == "none"])
     top = data[np.isclose(data[THR].astype(float), data[THR].max())] if len(data) else data
-    pairs = ok_runs(top).merge(none[["d1_m", "seed", FUEL]], on=["d1_m", "seed"], suffixes=("", "_none"))
+    pairs = with_none(ok_runs(top), none)
     if len(pairs):
         saving = (pairs[f"{FUEL}_none"] - pairs[FUEL]) / pairs[f"{FUEL}_none"] * 100
         out.append(

@@ -236,7 +236,7 @@ def write_report(
     if quick:
         notes.append(
             "Quick mode: fewer thresholds (0, 10, 20 s on I-210), I-210 runs of 1200 s instead of 3 "
-            "hours, Fig. 5 on a 3x3 grid, Fig. 6 at 1000 s only with background 0, 0.1 and 0.9."
+            "hours, Fig. 5 on a 3x3 grid, Fig. 6 at 1000 s only with background 0, 0.1 and 0.5."
         )
     text = render_report(
         title="Reproduction of the paper's evaluation",

@@ -67,7 +67,7 @@ def experiments(quick: bool = False, seeds: int = 3) -> tuple[Experiment, ...]:
             "i210",
             (
                 {**ctl, "d1_m": (500, 1000, 1500), "threshold_s": thr},
-                {"controller": ("none",), "d1_m": (500, 1000, 1500)},
+                {"controller": ("none",)},
             ),
             {"duration_s": i210_s},
             seeds,
@@ -112,7 +112,7 @@ def experiments(quick: bool = False, seeds: int = 3) -> tuple[Experiment, ...]:
                 {
                     **ctl,
                     "duration_s": (1000.0,) if quick else (1000.0, THREE_HOURS_S),
-                    "background_ratio": (0.0, 0.1, 0.9) if quick else tuple(i / 10 for i in range(10)),
+                    "background_ratio": (0.0, 0.1, 0.5) if quick else tuple(i / 10 for i in range(10)),
                     "threshold_s": thr,
                 },
             ),
@@ -166,6 +166,7 @@ def estimate_s(
     share planned give a cost model wall = startup + duration·(a + b·(cav + background share));
     the total is summed over the missing runs and divided by ``workers``.
     """
+    from platoonopt.scenario import load_scenario
     from platoonopt.sweep import sweep
     from platoonopt.sweep_store import SweepStore
 
@@ -192,17 +193,18 @@ def estimate_s(
             controller="threshold",
             overrides={"duration_s": pilot_s},
             workers=1,
-            out=out / "pilot" / scenario,
+            out=out / "pilot" / Path(scenario).stem,
         )
         ok = table[table["status"] == "ok"]
         if ok.empty:
             raise ConfigError("pilot", f"the pilot run of {scenario} failed: {table['error'].iloc[0]}")
-        records = {r["run_id"]: r for r in _records(out / "pilot" / scenario)}
+        records = {r["run_id"]: r for r in _records(out / "pilot" / Path(scenario).stem)}
         startup = min(
             records[r]["process_wall_time_s"] - records[r]["summary"]["wall_time_s"] for r in ok["run_id"]
         )
         rates = ok["wall_time_s"].to_numpy() / pilot_s
-        share = 0.1 + (ok["background_ratio"].to_numpy() if "background_ratio" in ok else 0.0)
+        cav = load_scenario(scenario).params.cav_ratio
+        share = cav + (ok["background_ratio"].to_numpy() if "background_ratio" in ok else 0.0)
         slope = (
             (rates[-1] - rates[0]) / (share[-1] - share[0])
             if len(rates) > 1 and share[-1] > share[0]
@@ -311,6 +313,9 @@ def run_experiments(
     for exp in exps:
         stream.write(f"reproduce: {exp.title} ({len(specs[exp.key])} runs)\n")
         stream.flush()
+        adopted = adopt_shared_runs(specs[exp.key], out, exp.key)
+        if adopted:
+            stream.write(f"reproduce: {adopted} runs shared with other experiments\n")
         table = sweep(
             exp.scenario,
             list(exp.grids),
@@ -319,6 +324,7 @@ def run_experiments(
             workers=workers,
             dask=dask,
             out=out / "sweeps" / exp.key,
+            retry_failed=True,
             progress=progress,
         )
         tables[exp.key] = table
@@ -335,3 +341,38 @@ def run_experiments(
     )
     stream.write(f"reproduce: {report} ({format_duration(wall)})\n")
     return Reproduction(tables, tuple(found), report, tuple(figures), wall)
+
+
+def adopt_shared_runs(specs: Sequence[Any], out: Path, key: str) -> int:
+    """Copy into ``sweeps/<key>/runs/`` the successful runs other experiments already made with the
+    same run id (e.g. Fig. 4b's CAV share 0.1 is Fig. 4a's D1 = 1000 m); returns how many."""
+    import shutil
+    import uuid
+
+    from platoonopt.sweep_store import SweepStore
+
+    store = SweepStore(out / "sweeps" / key)
+    others = (
+        [p for p in (out / "sweeps").glob("*/runs") if p.parent.name != key]
+        if (out / "sweeps").is_dir()
+        else []
+    )
+    if not others:
+        return 0
+    count = 0
+    with store.locked():
+        have = store.load_records(s.run_id for s in specs)
+        for spec in specs:
+            if spec.run_id in have:
+                continue
+            for runs in others:
+                source = runs / spec.run_id
+                record = SweepStore(runs.parent).load_records([spec.run_id]).get(spec.run_id)
+                if record is None or record.get("status") != "ok":
+                    continue
+                tmp = store.runs / f".tmp-{spec.run_id}-{uuid.uuid4().hex[:8]}"
+                shutil.copytree(source, tmp)
+                tmp.rename(store.runs / spec.run_id)
+                count += 1
+                break
+    return count

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from platoonopt.findings import FUEL, J3, J4, PAPER_FIG5_MIN, THR, fig3_analytic
+from platoonopt.findings import FUEL, J3, J4, PAPER_FIG5_MIN, THR, fig3_analytic, with_none
 from platoonopt.params import RunParams
 from platoonopt.plots.sweep import ok_runs, plot_heatmap, plot_sweep
 from platoonopt.report import paired_change
@@ -103,7 +103,7 @@ def fig4a(table: pd.DataFrame) -> Figure:
     none = ok_runs(table[table["controller"].astype(str) == "none"])
     fig = Figure(figsize=(12, 4.4), layout="constrained")
     left, right = fig.subplots(1, 2)
-    pairs = data.merge(none[["d1_m", "seed", FUEL]], on=["d1_m", "seed"], suffixes=("", "_none"))
+    pairs = with_none(data, none)
     pairs["d_fuel_vs_none_g"] = pairs[FUEL] - pairs[f"{FUEL}_none"]
     plot_sweep(pairs, THR, "d_fuel_vs_none_g", hue="d1_m", ax=left, hue_format="D1 = {value} m")
     left.axhline(0.0, color="k", ls="--", lw=1, label="no platooning")
