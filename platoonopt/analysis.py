@@ -61,6 +61,9 @@ Variant = Literal["paper", "complete"]
 VARIANTS: tuple[str, ...] = ("paper", "complete")
 _DEFAULTS = RunParams()
 MAX_ARRIVAL_RATE_VPH = 36000.0
+THRESHOLD_RESOLUTION_S = 1e-9
+"""Thresholds are resolved to this (s): a smaller optimum is reported as r = 0 ("never"). Below it the
+saving is beyond what doubles can compare in the Poisson mode, and no controller can tell it from 0."""
 
 
 # ---------------------------------------------------------------------- kinematics
@@ -239,7 +242,8 @@ class ThresholdResult:
     ``optimal_threshold_s`` equals it unless an arrival rate was given, in which case it minimizes the
     expected ΔTC per vehicle under Poisson arrivals (:func:`expected_cost_g`). ``case`` (and
     ``break_even_case``) is ``"interior"``, ``"never"`` (r = 0: coordinating never pays) or
-    ``"always"`` (r = ``feasible_headway_s``: it pays for every headway that can still meet).
+    ``"always"`` (r = ``feasible_headway_s``: it pays for every headway that can still meet); an r
+    below :data:`THRESHOLD_RESOLUTION_S` is reported as 0.
     ``h_max_s`` is the paper's D1/V0 − D1/V̂f; ``feasible_headway_s`` the variant's own limit, to
     which r is clipped. ``inputs`` holds every input used.
     """
@@ -290,20 +294,24 @@ def optimal_threshold(
     saving up to the feasible limit gives r* = that limit ("always"); ties go to the smaller r.
 
     With ``arrival_rate_vph`` (CAVs per hour over both approaches of the junction) the threshold
-    minimizes :func:`expected_cost_g` on the same interval (81-point scan, then golden section).
+    minimizes :func:`expected_cost_g` on the same interval (81-point scan, then golden section, with
+    r* itself as one more candidate: it is the optimum's λ → 0 limit, however small it is).
     """
     p = _validated(fuel_model, d1_m, d2_m, v0_mps, v_cap_mps, eta, variant, accel_mps2, decel_mps2, gap_s,
                    arrival_rate_vph, max_platoon_size)
     hf = max(feasible_headway_s(d1_m, v0_mps, v_cap_mps, variant=variant, accel_mps2=accel_mps2,
                                 decel_mps2=decel_mps2, gap_s=gap_s), 0.0)
     tc = _pair_cost(fuel_model, d1_m, d2_m, v0_mps, v_cap_mps, eta, variant, accel_mps2, decel_mps2, gap_s)
-    r_star = _break_even(lambda h: tc(h, 1), hf)
+    r_star = _resolved(_break_even(lambda h: tc(h, 1), hf))
     f2 = delta_f2_g(fuel_model, d2_m, v0_mps, eta)
     r_opt, cost = r_star, None
     if arrival_rate_vph is not None:
         lam = arrival_rate_vph / 3600.0
         r_opt, cost = minimize_on_interval(
-            lambda r: expected_cost_per_vehicle_g(r, lam, tc, max_platoon_size, d1_m / v0_mps), hf)
+            lambda r: expected_cost_per_vehicle_g(r, lam, tc, max_platoon_size, d1_m / v0_mps), hf,
+            candidates=(r_star,))
+        if _resolved(r_opt) == 0.0:
+            r_opt, cost = 0.0, 0.0  # no threshold at all: nothing changes
     return ThresholdResult(
         optimal_threshold_s=r_opt, case=_case(r_opt, hf),
         break_even_s=r_star, break_even_case=_case(r_star, hf),
@@ -401,25 +409,47 @@ def _pair_cost(fuel_model: FuelModel, d1_m: float, d2_m: float, v0_mps: float, v
 
 
 def _break_even(tc: Callable[[np.ndarray], np.ndarray], hf: float) -> float:
+    """The candidate r (0, a saving-to-cost root of ``tc``, or ``hf``) minimizing ∫_0^r tc dh.
+
+    r = 0 is a candidate only when tc(0) >= 0: with tc(0) < 0 the first root (or ``hf``) is strictly
+    better however small the saving, so a tiny interior r* is never reported as "never". Among the
+    other candidates, values equal up to rounding go to the smaller r.
+    """
     if hf <= 0:
         return 0.0
     h = np.linspace(0.0, hf * (1 - 1e-12), 2001)
     y = tc(h)
     phi = np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * np.diff(h))])
-    best_r, best_phi = 0.0, 0.0
-    scale = 1e-12 * max(float(np.max(np.abs(phi))), 1e-300)
+    candidates: list[tuple[float, float]] = [] if y[0] < 0 else [(0.0, 0.0)]
     for i in np.flatnonzero((y[:-1] < 0) & (y[1:] >= 0)):
-        lo, hi = h[i], h[i + 1]
-        for _ in range(100):
-            mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if tc(np.array([mid]))[0] < 0 else (lo, mid)
-        root = 0.5 * (lo + hi)
-        value = phi[i] + 0.5 * y[i] * (root - h[i])
+        root = _bisect_sign_change(tc, float(h[i]), float(h[i + 1]))
+        candidates.append((float(root), float(phi[i] + 0.5 * y[i] * (root - h[i]))))
+    if y[-1] < 0:
+        candidates.append((hf, float(phi[-1])))
+    scale = 1e-12 * max(float(np.max(np.abs(phi))), 1e-300)
+    best_r, best_phi = candidates[0]
+    for r, value in candidates[1:]:
         if value < best_phi - scale:
-            best_r, best_phi = root, value
-    if y[-1] < 0 and phi[-1] < best_phi - scale:
-        best_r = hf
+            best_r, best_phi = r, value
     return float(best_r)
+
+
+def _bisect_sign_change(tc: Callable[[np.ndarray], np.ndarray], lo: float, hi: float) -> float:
+    """The point where ``tc`` turns from < 0 (at ``lo``) to >= 0 (at ``hi``), to float resolution.
+
+    Bisection runs until the midpoint is no longer strictly between the ends, so a root near 0 is
+    found to relative (not absolute) precision.
+    """
+    for _ in range(2200):  # enough to exhaust the doubles between any two finite endpoints
+        mid = 0.5 * (lo + hi)
+        if not lo < mid < hi:
+            break
+        lo, hi = (mid, hi) if tc(np.array([mid]))[0] < 0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def _resolved(r: float) -> float:
+    return 0.0 if r < THRESHOLD_RESOLUTION_S else r
 
 
 def _case(r: float, hf: float) -> str:

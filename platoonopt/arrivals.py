@@ -10,7 +10,7 @@ Carlo), for any per-member cost function; :mod:`platoonopt.analysis` supplies th
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -54,11 +54,17 @@ def expected_cost_per_vehicle_g(
     return numerator / size
 
 
-def minimize_on_interval(fn: Callable[[float], float], hi_s: float) -> tuple[float, float]:
-    """``(r, fn(r))`` minimizing ``fn`` on [0, ``hi_s``]: 81-point scan, then golden section."""
+def minimize_on_interval(
+    fn: Callable[[float], float], hi_s: float, candidates: Sequence[float] = ()
+) -> tuple[float, float]:
+    """``(r, fn(r))`` minimizing ``fn`` on [0, ``hi_s``]: 81-point scan, then golden section.
+
+    ``candidates`` (clipped to the interval) are evaluated as well; ties go to the smaller r.
+    """
     if hi_s <= 0:
         return 0.0, 0.0
-    grid = np.linspace(0.0, hi_s, 81)
+    extra = sorted({min(max(float(c), 0.0), hi_s) for c in candidates})
+    grid = np.unique(np.concatenate([np.linspace(0.0, hi_s, 81), extra]))
     values = np.array([fn(float(r)) for r in grid])
     i = int(np.argmin(values))
     lo, hi = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]

@@ -170,6 +170,25 @@ def test_break_even_threshold_for_pc_paper_is_the_closed_form_root():
     assert tc == pytest.approx(0, abs=1e-9)
 
 
+def test_a_tiny_saving_at_zero_headway_gives_a_tiny_interior_break_even():
+    # ΔTC(0) = −ηθD2 < 0 by a few ng: coordinating pays below a break-even of about 1e-7 s, and
+    # r* = 0 ("never") would be wrong. Closed form as in the paper-variant test above.
+    fm = FuelModel("HBEFA3/test", 3000.0, 300.0, 0.0, -150.0, 1.0, 0.0)
+    eta, d1, d2 = 1e-9, 1000.0, 200.0
+    v_f = V0 + 3600.0 * eta * fm.theta_g_per_m(V0) * d2 / (d1 * fm.c4)
+    want = d1 / V0 - d1 / v_f
+    res = optimal_threshold(fm, d1, d2, V0, CAP, eta, "paper")
+    assert 0.0 < want < 1e-6
+    assert res.break_even_case == "interior"
+    assert res.break_even_s == pytest.approx(want, rel=1e-5)
+    rare = optimal_threshold(fm, d1, d2, V0, CAP, eta, "paper", arrival_rate_vph=0.01)
+    assert rare.case == "interior" and rare.optimal_threshold_s == pytest.approx(want, rel=1e-3)
+    # a break-even below the resolution (here about 1e-298 s) is reported as 0 in both modes
+    for rate in (None, 0.01):
+        res = optimal_threshold(fm, d1, d2, V0, CAP, 1e-300, "paper", arrival_rate_vph=rate)
+        assert (res.optimal_threshold_s, res.case) == (0.0, "never")
+
+
 def test_degenerate_cases():
     # Paper variant, c4 = c5 = 0: ΔF1 = 0, ΔTC = −ηθD2 < 0 for every meeting headway.
     res = optimal_threshold(HDV, 1000.0, 1000.0, V0, CAP, 0.1, "paper")
