@@ -4,7 +4,7 @@ The paper's threshold rule is analysed for one leader-follower pair. With CAVs a
 process, headways below r chain vehicles into longer platoons in which every trailing member targets
 the platoon leader's arrival, so its effective headway is the sum of the gaps back to the leader.
 This module computes the resulting expected cost exactly up to a deterministic quadrature (no Monte
-Carlo), for any per-member cost function; :mod:`platoonopt.analysis` supplies the paper's ΔTC.
+Carlo), for any per-member cost function; :mod:`platoonopt.increments` supplies the paper's ΔTC.
 """
 
 from __future__ import annotations

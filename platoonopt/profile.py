@@ -5,7 +5,7 @@ V_f = D1 / (D1/V0 − h). A real truck cannot jump to V_f: it accelerates, cruis
 again so that it reaches the junction at the leader's speed at the scheduled time. This module is the
 single definition of that profile: :func:`catch_up_profile` is used both by the threshold controller
 (re-planned every control tick from the measured state) and by the ``complete`` ΔF1 of
-:mod:`platoonopt.analysis`, so the analytic number and the closed loop describe the same motion.
+:mod:`platoonopt.increments`, so the analytic number and the closed loop describe the same motion.
 
 :class:`FuelIntegrator` integrates SUMO's fuel rate (``FuelModel.rate_mg_s``, with its clamp at zero
 and coasting cut) exactly over constant-acceleration phases, which is what the profile is made of.
