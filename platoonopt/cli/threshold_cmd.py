@@ -33,8 +33,28 @@ _RANGES: dict[str, tuple[float, float, bool, bool]] = {
     "--arrival-rate-vph": (0.0, 36000.0, True, False),
     "--gap-s": (BOUNDS["platoon_gap_s"].lo, BOUNDS["platoon_gap_s"].hi, False, False),
     "--max-platoon-size": (2, BOUNDS["max_platoon_size"].hi, False, False),
-    "--grid-step-s": (0.0, 60.0, True, False),
+    "--grid-step-s": (0.01, 60.0, False, False),
 }
+
+
+def _number(option: str, *, integer: bool = False) -> Any:
+    """An argparse ``type`` that parses a number and, if it cannot, names the allowed range."""
+    lo, hi, lo_open, hi_open = _RANGES[option]
+    kind = "an integer" if integer else "a number"
+
+    def parse(raw: str) -> float | int:
+        try:
+            value = float(raw)
+            if integer:
+                if not math.isfinite(value) or value != int(value):
+                    raise ValueError(raw)
+                return int(value)
+            return value
+        except ValueError:
+            allowed = describe_range(lo, hi, lo_open, hi_open)
+            raise argparse.ArgumentTypeError(f"expected {kind} in {allowed}, got {raw!r}") from None
+
+    return parse
 
 
 def register(subparsers: Any) -> None:
@@ -50,30 +70,33 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--emission-class", default=DEFAULT_EMISSION_CLASS,
                         help=f"SUMO HBEFA3 class of the trucks (default {DEFAULT_EMISSION_CLASS})")
-    parser.add_argument("--d1-m", type=float, default=_DEFAULTS.d1_m, help="coordination radius D1 (m)")
-    parser.add_argument("--d2-m", type=float, default=_DEFAULTS.d2_m, help="cruising distance D2 (m)")
-    parser.add_argument("--v0-mps", type=float, default=_DEFAULTS.v0_mps,
+    parser.add_argument("--d1-m", type=_number("--d1-m"), default=_DEFAULTS.d1_m,
+                        help="coordination radius D1 (m)")
+    parser.add_argument("--d2-m", type=_number("--d2-m"), default=_DEFAULTS.d2_m,
+                        help="cruising distance D2 (m)")
+    parser.add_argument("--v0-mps", type=_number("--v0-mps"), default=_DEFAULTS.v0_mps,
                         help=f"cruise speed V0 (m/s, default {_DEFAULTS.v0_mps:.4f} = 30 mph)")
-    parser.add_argument("--v-cap-mps", type=float, default=40 * MPH_TO_MPS,
+    parser.add_argument("--v-cap-mps", type=_number("--v-cap-mps"), default=40 * MPH_TO_MPS,
                         help=f"catch-up speed cap V̂f (m/s, default {40 * MPH_TO_MPS:.4f} = 40 mph)")
-    parser.add_argument("--eta", type=float, default=0.1,
+    parser.add_argument("--eta", type=_number("--eta"), default=0.1,
                         help="fraction of fuel a trailing truck saves, in [0, 1) (default 0.1)")
     parser.add_argument("--variant", choices=("paper", "complete"), default="complete",
                         help="ΔF1 model (default complete)")
-    parser.add_argument("--accel-mps2", type=float, default=_DEFAULTS.accel_mps2,
+    parser.add_argument("--accel-mps2", type=_number("--accel-mps2"), default=_DEFAULTS.accel_mps2,
                         help=f"catch-up acceleration (complete variant; default {_DEFAULTS.accel_mps2:g})")
-    parser.add_argument("--decel-mps2", type=float, default=_DEFAULTS.decel_mps2,
+    parser.add_argument("--decel-mps2", type=_number("--decel-mps2"), default=_DEFAULTS.decel_mps2,
                         help=f"deceleration back to V0 (complete variant; default {_DEFAULTS.decel_mps2:g})")
-    parser.add_argument("--arrival-rate-vph", type=float, default=None,
+    parser.add_argument("--arrival-rate-vph", type=_number("--arrival-rate-vph"), default=None,
                         help="CAV arrivals per hour at the junction: minimize expected fuel per vehicle "
                              "with Poisson arrivals and chained platoons instead of the pair break-even")
-    parser.add_argument("--gap-s", type=float, default=0.0,
+    parser.add_argument("--gap-s", type=_number("--gap-s"), default=0.0,
                         help="arrival spacing behind the leader (complete variant; default 0, "
                              f"simulations use platoon_gap_s = {_DEFAULTS.platoon_gap_s:g})")
-    parser.add_argument("--max-platoon-size", type=int, default=_DEFAULTS.max_platoon_size,
+    parser.add_argument("--max-platoon-size", type=_number("--max-platoon-size", integer=True),
+                        default=_DEFAULTS.max_platoon_size,
                         help=f"largest platoon in the Poisson mode (default {_DEFAULTS.max_platoon_size})")
-    parser.add_argument("--grid-step-s", type=float, default=1.0,
-                        help="headway step of the table (s, default 1)")
+    parser.add_argument("--grid-step-s", type=_number("--grid-step-s"), default=1.0,
+                        help="headway step of the table (s, in [0.01, 60], default 1)")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     parser.add_argument("--plot", metavar="FILE.png", default=None, help="also draw ΔTC(h) to this file")
     parser.set_defaults(func=run)

@@ -66,6 +66,8 @@ def check_figure_path(path: str | os.PathLike[str], option: str = "--plot") -> P
         raise ConfigError(option, f"{str(path)!r} must end in one of {', '.join('.' + f for f in FORMATS)}")
     if not target.parent.is_dir():
         raise ConfigError(option, f"directory {str(target.parent)!r} does not exist")
+    if target.is_dir():
+        raise ConfigError(option, f"{str(path)!r} is a directory; expected a file name")
     return target
 
 
@@ -76,6 +78,9 @@ def save_figure_atomic(fig: Figure, path: str | os.PathLike[str], option: str = 
     try:
         fig.savefig(tmp, format=target.suffix.lstrip(".").lower(), dpi=150)
         os.replace(tmp, target)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise ConfigError(option, f"cannot write {str(path)!r}: {exc.strerror or exc}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
