@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -161,6 +162,35 @@ def test_a_new_junction_replaces_the_plan_of_the_previous_one():
     out = c.decide(Observation(200.0, detections=(detect("b", 200.0, "J2"),)))
     assert out == [ReleaseSpeed("b")]
     assert c.active_plans == {}
+
+
+def test_platoon_gap_and_size_cap_come_from_the_context_unless_given():
+    ctx = dataclasses.replace(context(), platoon_gap_s=2.5, max_platoon_size=2)
+    events = (detect("a", 0.0), detect("b", 3.0), detect("c", 6.0), detect("d", 8.0))
+    c = ThresholdController()
+    assert (c.platoon_gap_s, c.max_platoon_size) == (None, None)
+    c.reset(ctx)
+    assert (c.platoon_gap_s, c.max_platoon_size) == (2.5, 2)
+    c.decide(Observation(0.0, detections=events))
+    # pairs (a, b) and (c, d): b targets a's arrival plus 2.5 s, d targets c's
+    assert c.active_plans == {"b": ("J1", "a", pytest.approx(T0 + 2.5)),
+                              "d": ("J1", "c", pytest.approx(6.0 + T0 + 2.5))}
+    # explicit arguments win over the context
+    explicit = ThresholdController(platoon_gap_s=0.5, max_platoon_size=3)
+    explicit.reset(ctx)
+    assert (explicit.platoon_gap_s, explicit.max_platoon_size) == (0.5, 3)
+    explicit.decide(Observation(0.0, detections=events))
+    assert explicit.active_plans == {"b": ("J1", "a", pytest.approx(T0 + 0.5)),  # d leads a new one
+                                     "c": ("J1", "b", pytest.approx(T0 + 1.0))}
+    # a later run with another context takes its values (one explicit, one not)
+    mixed = ThresholdController(max_platoon_size=3)
+    mixed.reset(ctx)
+    mixed.reset(dataclasses.replace(ctx, platoon_gap_s=4.0, max_platoon_size=7))
+    assert (mixed.platoon_gap_s, mixed.max_platoon_size) == (4.0, 3)
+    for name, bad in (("platoon_gap_s", -1.0), ("max_platoon_size", 0), ("max_platoon_size", 2.5)):
+        with pytest.raises(ConfigError) as err:
+            ThresholdController().reset(dataclasses.replace(ctx, **{name: bad}))
+        assert err.value.field == name
 
 
 def test_registry_and_bad_parameters():

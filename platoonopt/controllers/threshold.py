@@ -45,10 +45,8 @@ from platoonopt.controllers.base import (
     register_controller,
 )
 from platoonopt.errors import ConfigError, check_range
-from platoonopt.params import BOUNDS, RunParams
+from platoonopt.params import BOUNDS
 from platoonopt.profile import CatchUpProfile, catch_up_profile, speed_command_mps
-
-_DEFAULTS = RunParams()
 
 
 @dataclass(frozen=True)
@@ -81,9 +79,14 @@ class ThresholdController:
 
     Args:
         threshold_s: r (s) at every junction; ``None`` uses each junction's ``JunctionInfo.threshold_s``.
-        platoon_gap_s: arrival spacing behind the vehicle ahead in the platoon (``RunParams.platoon_gap_s``).
-        max_platoon_size: largest platoon, leader included; the next CAV starts a new one.
+        platoon_gap_s: arrival spacing (s) behind the vehicle ahead in the platoon; ``None`` uses the
+            run's ``ControlContext.platoon_gap_s`` (``RunParams.platoon_gap_s``) from :meth:`reset` on.
+        max_platoon_size: largest platoon, leader included; the next CAV starts a new one. ``None``
+            uses the run's ``ControlContext.max_platoon_size``.
         closing_time_s: time constant of closing the remaining spacing after the junction.
+
+    Values given here win over the context's; :attr:`platoon_gap_s` and :attr:`max_platoon_size` are
+    the values in force (``None`` before the first :meth:`reset` when not given here).
     """
 
     name = "threshold"
@@ -91,28 +94,38 @@ class ThresholdController:
     def __init__(
         self,
         threshold_s: float | None = None,
-        platoon_gap_s: float = _DEFAULTS.platoon_gap_s,
-        max_platoon_size: int = _DEFAULTS.max_platoon_size,
+        platoon_gap_s: float | None = None,
+        max_platoon_size: int | None = None,
         closing_time_s: float = 5.0,
     ) -> None:
         b = BOUNDS["threshold_s"]
         self.threshold_s = None
         if threshold_s is not None:
             self.threshold_s = check_range("threshold_s", threshold_s, b.lo, b.hi)
-        b = BOUNDS["platoon_gap_s"]
-        self.platoon_gap_s = check_range("platoon_gap_s", platoon_gap_s, b.lo, b.hi)
-        b = BOUNDS["max_platoon_size"]
-        size = check_range("max_platoon_size", max_platoon_size, b.lo, b.hi)
-        if size != int(size):
-            raise ConfigError("max_platoon_size", f"expected an integer, got {max_platoon_size!r}")
-        self.max_platoon_size = int(size)
+        self._gap_arg_s = None if platoon_gap_s is None else _gap_s(platoon_gap_s)
+        self._size_arg = None if max_platoon_size is None else _size(max_platoon_size)
+        self._gap_s = self._gap_arg_s
+        self._size = self._size_arg
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0.0, 600.0, lo_open=True)
         self._context: ControlContext | None = None
         self._last: dict[str, _Detection] = {}
         self._plans: dict[str, _Plan] = {}
 
+    @property
+    def platoon_gap_s(self) -> float | None:
+        """Arrival spacing (s) in force: the constructor's, else the context's since :meth:`reset`."""
+        return self._gap_s
+
+    @property
+    def max_platoon_size(self) -> int | None:
+        """Largest platoon in force: the constructor's, else the context's since :meth:`reset`."""
+        return self._size
+
     # ------------------------------------------------------------------ protocol
     def reset(self, context: ControlContext) -> None:
+        """Take the run's facts; platoon gap and size cap from ``context`` unless given explicitly."""
+        self._gap_s = self._gap_arg_s if self._gap_arg_s is not None else _gap_s(context.platoon_gap_s)
+        self._size = self._size_arg if self._size_arg is not None else _size(context.max_platoon_size)
         self._context = context
         self._last = {}
         self._plans = {}
@@ -171,7 +184,7 @@ class ThresholdController:
             and headway_s is not None
             and headway_s < self.threshold_for(event.junction_id)
             and headway_s < traverse_s  # otherwise the leader is already past the junction
-            and last.member_index + 1 < self.max_platoon_size
+            and last.member_index + 1 < self._size
         )
         if not follows or last is None:
             self._last[event.junction_id] = _Detection(event.vehicle_id, event.time_s, event.vehicle_id,
@@ -180,7 +193,7 @@ class ThresholdController:
                 commands.append(ReleaseSpeed(event.vehicle_id))
             return
         k = last.member_index + 1
-        target = last.platoon_leader_time_s + traverse_s + k * self.platoon_gap_s
+        target = last.platoon_leader_time_s + traverse_s + k * self._gap_s
         self._last[event.junction_id] = _Detection(event.vehicle_id, event.time_s, last.platoon_leader_id,
                                                    last.platoon_leader_time_s, k)
         self._plans[event.vehicle_id] = _Plan(event.vehicle_id, event.junction_id, last.vehicle_id,
@@ -214,7 +227,7 @@ class ThresholdController:
             self._finish(plan, commands)
             commands.append(LeavePlatoon(plan.vehicle_id))
             return
-        desired_m = self.platoon_gap_s * pred.speed_mps
+        desired_m = self._gap_s * pred.speed_mps
         speed = pred.speed_mps + (spacing_m - desired_m) / self.closing_time_s
         commands.append(SetSpeed(plan.vehicle_id, min(max(speed, 0.0), ctx.v_cap_mps)))
 
@@ -250,6 +263,19 @@ class ThresholdController:
     def _finish(self, plan: _Plan, commands: list[Command]) -> None:
         commands.append(ReleaseSpeed(plan.vehicle_id))
         del self._plans[plan.vehicle_id]
+
+
+def _gap_s(value: float) -> float:
+    b = BOUNDS["platoon_gap_s"]
+    return check_range("platoon_gap_s", value, b.lo, b.hi)
+
+
+def _size(value: int) -> int:
+    b = BOUNDS["max_platoon_size"]
+    size = check_range("max_platoon_size", value, b.lo, b.hi)
+    if size != int(size):
+        raise ConfigError("max_platoon_size", f"expected an integer in [{b.lo:g}, {b.hi:g}], got {value!r}")
+    return int(size)
 
 
 register_controller("threshold", ThresholdController)
