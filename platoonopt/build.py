@@ -17,6 +17,7 @@ from platoonopt import corridor as cr
 from platoonopt import demand as dm
 from platoonopt import network as nw
 from platoonopt.errors import ConfigError
+from platoonopt.fuel import HBEFA3_CLASSES, canonical_class
 from platoonopt.layout import BuiltScenario, JunctionLayout
 from platoonopt.params import RunParams
 from platoonopt.scenario import Scenario
@@ -93,22 +94,36 @@ def sumocfg_xml(stem: str, params: RunParams, seed: int, emissions_output: bool)
     )
 
 
+#: SUMO reads ``--seed`` as a 32-bit signed integer.
+MAX_SEED = 2**31 - 1
+
+
 def build(
     scenario: Scenario, out_dir: str | Path, *, seed: int = 0, emissions_output: bool = False
 ) -> BuiltScenario:
     """Write net, routes, detectors and a ``.sumocfg`` for ``scenario`` into ``out_dir``.
 
     Everything is written to a temporary folder next to ``out_dir`` and moved into place at the end,
-    so an error leaves no partial output. Returns the files and every junction's layout.
+    so an error leaves no partial output (parent folders created for ``out_dir`` are removed again).
+    Returns the files and every junction's layout.
     """
-    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ConfigError("seed", f"must be a non-negative integer, got {seed!r}")
-    out = Path(out_dir).resolve()
-    out.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed <= MAX_SEED:
+        raise ConfigError("seed", f"must be an integer in [0, {MAX_SEED}], got {seed!r}")
     params = scenario.params
+    _check_emission_classes(params)
+    out = Path(out_dir).resolve()
+    if out.exists() and not out.is_dir():
+        raise ConfigError("out", f"{out} exists and is not a folder")
+    created = [p for p in (out.parent, *out.parent.parents) if not p.exists()]
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as exc:
+        _remove_empty(created)
+        raise ConfigError("out", f"cannot write into {out.parent}: {exc.strerror or exc}") from None
     stem = scenario.name
     where = scenario.source.name if scenario.source else scenario.name
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    ok = False
     try:
         net_tmp = tmp / f"{stem}.net.xml"
         if isinstance(scenario.network, cr.Corridor):
@@ -138,8 +153,11 @@ def build(
         (tmp / f"{stem}.add.xml").write_text(nw.detectors_xml(placements))
         (tmp / f"{stem}.sumocfg").write_text(sumocfg_xml(stem, params, seed, emissions_output))
         _move_into(tmp, out)
+        ok = True
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+        if not ok:
+            _remove_empty(created)
     return BuiltScenario(
         name=scenario.name,
         directory=out,
@@ -155,6 +173,26 @@ def build(
         duration_s=params.duration_s,
         step_length_s=params.step_length_s,
     )
+
+
+def _check_emission_classes(params: RunParams) -> None:
+    """Both vType classes must be SUMO HBEFA3 classes (SUMO matches the name after ``HBEFA3/``
+    without regard to case, and silently computes zero emissions for an unknown one)."""
+    known = {f"HBEFA3/{c}" for c in HBEFA3_CLASSES}
+    for name in ("cav_emission_class", "background_emission_class"):
+        value = getattr(params, name)
+        if canonical_class(value) not in known:
+            raise ConfigError(name, f"{value!r} is not a SUMO HBEFA3 class; known: HBEFA3/{{"
+                              + ", ".join(HBEFA3_CLASSES) + "}")
+
+
+def _remove_empty(folders: list[Path]) -> None:
+    """Remove the folders this build created (deepest first), as far as they are still empty."""
+    for folder in folders:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
 
 
 def _move_into(tmp: Path, out: Path) -> None:

@@ -92,11 +92,16 @@ class Corridor:
             raise ConfigError(f"{where}junctions", "a corridor needs at least one junction")
         lanes = self.start_lanes
         seen: set[str] = set()
+        node = self.start_node
         for k, j in enumerate(self.junctions):
             key = f"{where}junctions[{k}]"
             if j.junction_id in seen:
                 raise ConfigError(f"{key}.id", f"duplicate junction id {j.junction_id!r}")
             seen.add(j.junction_id)
+            if j.node <= node:  # O-D nodes are numbered in driving order from the start node
+                what = "start_node" if k == 0 else "the previous junction's node"
+                raise ConfigError(f"{key}.node", f"{j.node} must exceed {what} ({node})")
+            node = j.node
             main = j.main_lanes if j.main_lanes is not None else lanes
             if j.has_off_ramp:
                 if not main <= lanes <= main + j.off_ramp_lanes:

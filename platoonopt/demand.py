@@ -26,6 +26,8 @@ CACC_TYPE_ID = "cav_cacc"
 BACKGROUND_TYPE_ID = "bg"
 #: Truck length (m): a tractor with a 53 ft semi-trailer.
 TRUCK_LENGTH_M = 16.5
+#: Largest flow of one O-D pair or stream (veh/h): one vehicle every 0.1 s.
+MAX_FLOW_VPH = 36000.0
 
 
 @dataclass(frozen=True)
@@ -81,8 +83,8 @@ def read_od_table(path: Path) -> ODTable:
             flow = float(row["flow_vph"])
         except (TypeError, ValueError):
             raise ConfigError(f"{where}:{n}", "hour must be an integer and flow_vph a number") from None
-        if hour < 1 or not math.isfinite(flow) or flow < 0:
-            raise ConfigError(f"{where}:{n}", "hour must be >= 1 and flow_vph a finite number >= 0")
+        if hour < 1 or not math.isfinite(flow) or not 0 <= flow <= MAX_FLOW_VPH:
+            raise ConfigError(f"{where}:{n}", f"hour must be >= 1 and flow_vph in [0, {MAX_FLOW_VPH:g}]")
         key = (row["origin"].strip(), row["destination"].strip())
         if hour in table.setdefault(key, {}):
             raise ConfigError(f"{where}:{n}", f"duplicate entry for hour {hour}, {key[0]} -> {key[1]}")
@@ -133,6 +135,8 @@ def generate_departures(
     raw: list[tuple[float, int, int, str]] = []
     classes = ((0, CAV_TYPE_ID, params.cav_ratio), (1, BACKGROUND_TYPE_ID, params.background_ratio))
     for index, flow in enumerate(flows):
+        if not all(math.isfinite(v) and 0 <= v <= MAX_FLOW_VPH for v in flow.vph):
+            raise ConfigError(f"flow {flow.label}", f"vph must lie in [0, {MAX_FLOW_VPH:g}], got {flow.vph}")
         route_id = f"r_{flow.label}"
         routes[route_id] = flow.route
         for cls, _type_id, share in classes:

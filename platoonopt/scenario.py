@@ -11,6 +11,8 @@ generated ``[corridor]`` (see :mod:`platoonopt.corridor`) or ``[network] net_fil
 
 from __future__ import annotations
 
+import math
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
@@ -21,12 +23,20 @@ from typing import Any
 from platoonopt import corridor as cr
 from platoonopt import demand as dm
 from platoonopt import network as nw
-from platoonopt.errors import ConfigError
+from platoonopt.errors import ConfigError, describe_range
 from platoonopt.layout import BuiltScenario
 from platoonopt.params import RunParams
 from platoonopt.resources import scenarios_dir
 
 _SHIPPED: tuple[str, ...] = ("single-junction", "i210")
+
+#: Allowed ranges of the numeric keys of network and demand tables (params use RunParams' ranges).
+MAX_LANES = 20
+MAX_LENGTH_M = 100_000.0
+MAX_SPEED_LIMIT_MPS = 60.0
+MAX_FLOW_VPH = dm.MAX_FLOW_VPH
+#: A scenario name becomes the stem of the SUMO file names.
+_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
 @dataclass(frozen=True)
@@ -133,8 +143,16 @@ class _Table:
         return name in self.data
 
     def get(
-        self, name: str, kind: type | tuple[type, ...], default: Any = ..., *, lo: float | None = None
+        self,
+        name: str,
+        kind: type | tuple[type, ...],
+        default: Any = ...,
+        *,
+        lo: float | None = None,
+        hi: float | None = None,
+        lo_open: bool = False,
     ) -> Any:
+        """The value of ``name`` of type ``kind``; numbers also finite and within [lo, hi]."""
         if name not in self.data:
             if default is ...:
                 self.fail(name, "missing")
@@ -143,21 +161,40 @@ class _Table:
         kinds = kind if isinstance(kind, tuple) else (kind,)
         if isinstance(value, bool) and bool not in kinds or not isinstance(value, kinds):
             self.fail(name, f"expected {' or '.join(k.__name__ for k in kinds)}, got {value!r}")
-        if lo is not None and value < lo:
-            self.fail(name, f"must be >= {lo:g}, got {value!r}")
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            out = not math.isfinite(value) or (lo is not None and (value < lo or (lo_open and value == lo)))
+            if out or (hi is not None and value > hi):
+                self.fail(name, f"{value!r} is outside the allowed range {describe_range(lo, hi, lo_open)}")
         return value
 
-    def num(self, name: str, default: Any = ..., *, lo: float | None = None) -> Any:
-        value = self.get(name, (int, float), default, lo=lo)
+    def num(self, name: str, default: Any = ..., *, lo: float | None = None, hi: float | None = None,
+            lo_open: bool = False) -> Any:
+        value = self.get(name, (int, float), default, lo=lo, hi=hi, lo_open=lo_open)
         return float(value) if isinstance(value, int) else value
+
+    def length(self, name: str, default: Any = ..., *, lo: float = 1.0) -> Any:
+        """A length in metres, within [``lo``, :data:`MAX_LENGTH_M`]."""
+        return self.num(name, default, lo=lo, hi=MAX_LENGTH_M)
+
+    def speed(self, name: str, default: Any = ...) -> Any:
+        """A speed limit in m/s, within (0, :data:`MAX_SPEED_LIMIT_MPS`]."""
+        return self.num(name, default, lo=0.0, hi=MAX_SPEED_LIMIT_MPS, lo_open=True)
+
+    def lanes(self, name: str, default: Any = ...) -> Any:
+        """A lane count within [1, :data:`MAX_LANES`]."""
+        return self.get(name, int, default, lo=1, hi=MAX_LANES)
 
     def lengths(self, name: str, default: Any = ...) -> tuple[float, ...]:
         value = self.data.get(name, default)
         if value is ...:
             self.fail(name, "missing")
         items = value if isinstance(value, list) else [value]
-        if not items or any(isinstance(v, bool) or not isinstance(v, (int, float)) or v <= 0 for v in items):
-            self.fail(name, f"expected a length > 0 (m) or a list of them, got {value!r}")
+        ok = items and all(
+            not isinstance(v, bool) and isinstance(v, (int, float)) and 0 < v <= MAX_LENGTH_M for v in items
+        )
+        if not ok:
+            allowed = describe_range(0.0, MAX_LENGTH_M, True)
+            self.fail(name, f"expected a length in {allowed} (m) or a list of them, got {value!r}")
         return tuple(float(v) for v in items)
 
     def sub(self, name: str) -> _Table:
@@ -175,6 +212,9 @@ def _parse(data: dict[str, Any], path: Path) -> Scenario:
     top = _Table(data, path, "")
     top.only("name", "description", "params", "corridor", "network", "junctions", "demand", "flows")
     name = top.get("name", str)
+    if not _NAME.fullmatch(name):
+        top.fail("name", f"{name!r} must be a file-name stem: letters, digits, '_', '-', '.' "
+                         "(not first), no spaces or slashes")
     description = top.get("description", str, "")
     if top.has("corridor") == top.has("network"):
         top.fail("corridor", "give exactly one of [corridor] (generated) or [network] (net_file)")
@@ -192,7 +232,7 @@ def _parse(data: dict[str, Any], path: Path) -> Scenario:
         net_path = (path.parent / net.get("net_file", str)).resolve()
         if not net_path.is_file():
             net.fail("net_file", f"no such file: {net_path}")
-        network = NetFile(net_path, net.num("speed_limit_mps", None, lo=0.1))
+        network = NetFile(net_path, net.speed("speed_limit_mps", None))
         junctions = _parse_junctions(top)
     params = _parse_params(top, tuple(j.junction_id for j in junctions))
     demand = _parse_demand(top, path, network)
@@ -246,21 +286,21 @@ def _parse_corridor(t: _Table) -> cr.Corridor:
                 node=j.get("node", int, len(junctions) + 2),
                 upstream_m=j.lengths("upstream_m"),
                 on_ramp_m=j.lengths("on_ramp_m"),
-                main_lanes=j.get("main_lanes", int, None, lo=1),
-                off_ramp_m=j.num("off_ramp_m", 0.0, lo=0),
-                off_ramp_lanes=j.get("off_ramp_lanes", int, 1, lo=1),
-                weave_m=j.num("weave_m", 300.0, lo=1),
-                on_ramp_lanes=j.get("on_ramp_lanes", int, 1, lo=1),
-                acceleration_lane_m=j.num("acceleration_lane_m", 250.0, lo=1),
+                main_lanes=j.lanes("main_lanes", None),
+                off_ramp_m=j.length("off_ramp_m", 0.0, lo=0.0),
+                off_ramp_lanes=j.lanes("off_ramp_lanes", 1),
+                weave_m=j.length("weave_m", 300.0),
+                on_ramp_lanes=j.lanes("on_ramp_lanes", 1),
+                acceleration_lane_m=j.length("acceleration_lane_m", 250.0),
             )
         )
-    beyond = t.num("exit_beyond_d2_m", None, lo=1)
+    beyond = t.length("exit_beyond_d2_m", None)
     corridor = cr.Corridor(
         junctions=tuple(junctions),
-        speed_limit_mps=t.num("speed_limit_mps", 29.06, lo=0.1),
-        start_lanes=t.get("start_lanes", int, 4, lo=1),
+        speed_limit_mps=t.speed("speed_limit_mps", 29.06),
+        start_lanes=t.lanes("start_lanes", 4),
         start_node=t.get("start_node", int, 1),
-        exit_m=None if beyond is not None else t.num("exit_m", 1000.0, lo=1),
+        exit_m=None if beyond is not None else t.length("exit_m", 1000.0),
         exit_beyond_d2_m=beyond,
     )
     corridor.validate(f"{t.path.name}: corridor.")
@@ -319,7 +359,7 @@ def _parse_demand(top: _Table, path: Path, network: cr.Corridor | NetFile) -> De
     flows = []
     for f in top.items("flows"):
         f.only("from", "to", "route", "vph")
-        vph = f.num("vph", lo=0)
+        vph = f.num("vph", lo=0.0, hi=MAX_FLOW_VPH)
         if f.has("route"):
             route = f.get("route", list)
             if not route or not all(isinstance(e, str) for e in route) or f.has("from") or f.has("to"):

@@ -63,7 +63,15 @@ def test_build_json_describes_every_junction(tmp_path: Path, capsys: pytest.Capt
         (["--set", "threshold_s.J9=3"], "platoonopt build: error: threshold_s.J9: unknown junction 'J9'"),
         (["--set", "d1_m"], "platoonopt build: error: --set: expected key=value, got 'd1_m'"),
         (["--set", "nonsense_m=3"], "platoonopt build: error: nonsense_m: unknown parameter"),
-        (["--seed", "-3"], "platoonopt build: error: seed: must be a non-negative integer"),
+        (["--seed", "-3"], "platoonopt build: error: seed: must be an integer in [0, 2147483647], got -3"),
+        (["--seed", "4294967296"], "platoonopt build: error: seed: must be an integer in [0, 2147483647]"),
+        (["--set", "duration_s=0"],
+         "platoonopt build: error: duration_s: 0 is outside the allowed range (0, 43200]"),
+        (["--set", "max_platoon_size=2.5"], "platoonopt build: error: max_platoon_size: expected an integer"),
+        (["--set", "cav_emission_class=HBEFA3/NOPE"],
+         "platoonopt build: error: cav_emission_class: 'HBEFA3/NOPE' is not a SUMO HBEFA3 class; known: "),
+        (["--set", "d1_m=4000"],
+         "platoonopt build: error: i210.toml: junctions[0] (J1).main_edge: the approach"),
     ],
 )
 def test_bad_values_are_one_line_errors_with_status_2(tmp_path: Path, args: list[str], message: str) -> None:
@@ -71,6 +79,17 @@ def test_bad_values_are_one_line_errors_with_status_2(tmp_path: Path, args: list
     assert proc.returncode == 2
     assert proc.stderr.startswith(message) and proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_unwritable_or_occupied_out_is_a_one_line_error(tmp_path: Path) -> None:
+    (tmp_path / "taken").write_text("")
+    proc = _cli("build", "single-junction", "--out", str(tmp_path / "taken"))
+    assert proc.returncode == 2
+    assert proc.stderr == f"platoonopt build: error: out: {tmp_path / 'taken'} exists and is not a folder\n"
+    proc = _cli("build", "single-junction", "--out", str(tmp_path / "taken" / "below"))
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert proc.stderr.startswith(f"platoonopt build: error: out: cannot write into {tmp_path / 'taken'}: ")
+    assert [p.name for p in tmp_path.iterdir()] == ["taken"]
 
 
 def test_malformed_scenario_file_is_a_one_line_error(tmp_path: Path) -> None:

@@ -44,6 +44,8 @@ def test_shipped_od_table_is_the_papers_three_hours() -> None:
         ("hour,origin,destination,flow_vph\n1,1,2,-5\n", r"bad\.csv:2: hour must be >= 1"),
         ("hour,origin,destination,flow_vph\n1,1,2,x\n", r"bad\.csv:2: .*flow_vph a number"),
         ("hour,origin,destination,flow_vph\n1,1,2,5\n1,1,2,6\n", r"bad\.csv:3: duplicate entry"),
+        ("hour,origin,destination,flow_vph\n1,1,2,1e9\n", r"bad\.csv:2: .*flow_vph in \[0, 36000\]"),
+        ("hour,origin,destination,flow_vph\n1,1,2,nan\n", r"bad\.csv:2: .*flow_vph in \[0, 36000\]"),
     ],
 )
 def test_malformed_od_tables_are_config_errors(tmp_path: Path, text: str, match: str) -> None:
@@ -104,9 +106,12 @@ def test_hourly_slots_and_duration_cut() -> None:
     assert abs(len(times) - 900) < 4 * 30
 
 
-def test_negative_seed_is_rejected() -> None:
+def test_negative_seed_and_impossible_flows_are_rejected() -> None:
     with pytest.raises(ConfigError, match="seed"):
         generate_departures([Flow("x", ROUTE, (100.0,))], RunParams(), seed=-1)
+    for vph in (-1.0, 1e12, math.nan):
+        with pytest.raises(ConfigError, match=r"^flow x: vph must lie in \[0, 36000\]"):
+            generate_departures([Flow("x", ROUTE, (100.0, vph))], RunParams(), seed=0)
 
 
 def test_routes_file_vtypes_give_v0_exactly_and_cacc_gap_r2() -> None:

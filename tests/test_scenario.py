@@ -75,6 +75,14 @@ od_file = "{od}"
 """
 
 
+SECOND_JUNCTION_AT_NODE_2 = """[[corridor.junctions]]
+id = "J2"
+node = 2
+upstream_m = 900.0
+on_ramp_m = 900.0
+"""
+
+
 def _write(tmp_path: Path, text: str) -> Path:
     path = tmp_path / "bad.toml"
     path.write_text(text.replace("{od}", str(scenarios_dir() / "i210_od.csv")))
@@ -109,7 +117,45 @@ def _write(tmp_path: Path, text: str) -> Path:
             r"corridor\.junctions\[0\]\.lanes: unknown key",
         ),
         (lambda t: t.replace("on_ramp_m = 1200.0", ""), r"corridor\.junctions\[0\]\.on_ramp_m: missing"),
-        (lambda t: t.replace("on_ramp_m = 1200.0", "on_ramp_m = -5"), r"on_ramp_m: expected a length > 0"),
+        (
+            lambda t: t.replace("on_ramp_m = 1200.0", "on_ramp_m = -5"),
+            r"on_ramp_m: expected a length in \(0, 100000\]",
+        ),
+        (lambda t: t.replace("on_ramp_m = 1200.0", "on_ramp_m = nan"), r"on_ramp_m: expected a length in "),
+        (lambda t: t.replace("on_ramp_m = 1200.0", "on_ramp_m = [1e9]"), r"on_ramp_m: expected a length in "),
+        (
+            lambda t: t.replace("start_lanes = 2", "start_lanes = 99"),
+            r"^bad\.toml: corridor\.start_lanes: 99 is outside the allowed range \[1, 20\]$",
+        ),
+        (
+            lambda t: t.replace("exit_m = 500.0", "exit_m = 500.0\nspeed_limit_mps = 0"),
+            r"^bad\.toml: corridor\.speed_limit_mps: 0 is outside the allowed range \(0, 60\]$",
+        ),
+        (
+            lambda t: t.replace("exit_m = 500.0", "exit_m = inf"),
+            r"^bad\.toml: corridor\.exit_m: inf is outside the allowed range \[1, 100000\]$",
+        ),
+        (
+            lambda t: t.replace("node = 2", "node = 1"),
+            r"^bad\.toml: corridor\.junctions\[0\]\.node: 1 must exceed start_node \(1\)$",
+        ),
+        (
+            lambda t: t.replace("[demand]", SECOND_JUNCTION_AT_NODE_2 + "[demand]"),
+            r"corridor\.junctions\[1\]\.node: 2 must exceed the previous junction's node \(2\)$",
+        ),
+        (
+            lambda t: t.split("[demand]")[0] + '[[flows]]\nfrom = "J1_up0"\nto = "exit"\nvph = 1e12\n',
+            r"^bad\.toml: flows\[0\]\.vph: 1000000000000\.0 is outside the allowed range \[0, 36000\]$",
+        ),
+        (
+            lambda t: t.split("[demand]")[0] + '[[flows]]\nfrom = "J1_up0"\nto = "exit"\nvph = nan\n',
+            r"^bad\.toml: flows\[0\]\.vph: nan is outside the allowed range \[0, 36000\]$",
+        ),
+        (
+            lambda t: t.replace('name = "t"', 'name = "../t"'),
+            r"^bad\.toml: name: '\.\./t' must be a file-name stem",
+        ),
+        (lambda t: t.replace('name = "t"', 'name = ""'), r"^bad\.toml: name: '' must be a file-name stem"),
         (lambda t: t.split("[demand]")[0], r"^bad\.toml: demand: missing"),
         (lambda t: t.replace("[corridor]", "[corridorr]"), r"^bad\.toml: corridorr: unknown key"),
         (lambda t: t.replace('name = "t"', ""), r"^bad\.toml: name: missing"),
@@ -270,6 +316,30 @@ def test_build_errors_leave_no_partial_output(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "custom.net.xml"]
     with pytest.raises(ConfigError, match="duration_s: 14400 s exceeds the O-D table's 10800 s"):
         build_scenario(load_scenario("i210", {"duration_s": 14400}), tmp_path / "out")
+    # folders created for the output are removed again on error
+    with pytest.raises(ConfigError, match="shorter than d1_m"):
+        build_scenario(scenario, tmp_path / "new" / "deeper" / "out")
+    assert not (tmp_path / "new").exists()
+    for overrides, field in (({"cav_emission_class": "HBEFA3/NoSuchTruck"}, "cav_emission_class"),
+                             ({"background_emission_class": "HBEFA3/"}, "background_emission_class")):
+        with pytest.raises(ConfigError, match=r"is not a SUMO HBEFA3 class; known: HBEFA3/\{LDV, ") as err:
+            build_scenario(load_scenario("single-junction", overrides), tmp_path / "out")
+        assert err.value.field == field
+    for seed in (-1, 2**31, 1.5, True):
+        with pytest.raises(ConfigError, match=r"^seed: must be an integer in \[0, 2147483647\]"):
+            build_scenario(load_scenario("single-junction"), tmp_path / "out", seed=seed)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ConfigError, match="^out: .*file exists and is not a folder$"):
+        build_scenario(load_scenario("single-junction"), tmp_path / "file")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "custom.net.xml", "file"]
+
+
+def test_emission_class_names_are_matched_as_sumo_does(tmp_path: Path) -> None:
+    """SUMO matches the part after ``HBEFA3/`` case-insensitively, so such a spelling is accepted."""
+    scenario = load_scenario("single-junction", {"duration_s": 60, "cav_emission_class": "HBEFA3/hdv_d_eu6"})
+    built = build_scenario(scenario, tmp_path / "out")
+    types = {t.get("id"): t.get("emissionClass") for t in ET.parse(built.route_file).getroot().iter("vType")}
+    assert types["cav"] == "HBEFA3/hdv_d_eu6"
 
 
 def test_emissions_output_runs_with_plain_sumo(tmp_path: Path) -> None:
