@@ -35,10 +35,12 @@ class CatchUpProfile:
     ``v_end_mps`` without exceeding ``v_cap_mps``. ``"late"`` means that is impossible: the profile is
     then the paper's chase (eq. ``Eq.speed_limit``: keep going at V̂f) — accelerate to the cap and hold it
     to the end of the distance, with no final phase (``final_speed_mps`` is what it reaches).
-    ``"early"`` means even the slowest admissible profile arrives too soon (only possible after
-    measurement noise, e.g. a follower left a little fast near the junction); the profile is then that
-    slowest one, or, when not even the change to ``v_end_mps`` fits in ``time_s``, a single phase
-    straight towards ``v_end_mps`` that reaches the end of the distance before ``time_s``.
+    ``"early"`` means no profile can lose enough time over ``distance_m``: the zone is too short to
+    slow down far enough and back (e.g. a chain member told to arrive several platoon gaps after its
+    leader on a short D1, or a follower left a little fast near the junction). The profile then
+    loses as much time as it can and still ends at ``v_end_mps``: slow down, speed up again, no cruise,
+    arriving before ``time_s``. When not even the change to ``v_end_mps`` fits (in time or distance),
+    it is a single phase straight towards ``v_end_mps`` that reaches the end of the distance first.
     Durations in s, speeds in m/s.
     """
 
@@ -156,7 +158,7 @@ def catch_up_profile(
     if t <= 0 or hi < lo or covered(hi) < d - 1e-9:
         return _chase(d, t, vs, ve, a, b, cap)
     if covered(lo) > d + 1e-9:
-        return build(lo, "early")
+        return _latest_arrival(d, t, vs, ve, a, b)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         if covered(mid) < d:
@@ -198,6 +200,22 @@ def speed_command_mps(
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if covered(mid) < target else (lo, mid)
     return 0.5 * (lo + hi)
+
+
+def _latest_arrival(d: float, t: float, vs: float, ve: float, a: float, b: float) -> CatchUpProfile:
+    """The ``"early"`` profile: slow down at ``b`` to v_c, speed up at ``a`` to ``ve``, covering ``d``.
+
+    (vs² − v_c²)/(2b) + (ve² − v_c²)/(2a) = d fixes v_c; no profile ending at ``ve`` is slower over
+    ``d``. If even the monotone change from ``vs`` to ``ve`` does not fit in ``d``, head straight for
+    ``ve`` instead.
+    """
+    vc_sq = (vs * vs / (2.0 * b) + ve * ve / (2.0 * a) - d) / (1.0 / (2.0 * a) + 1.0 / (2.0 * b))
+    vc = math.sqrt(max(vc_sq, 0.0))
+    if vc <= min(vs, ve):
+        return CatchUpProfile(d, t, vs, ve, vc, -b, a, (vs - vc) / b, 0.0, (ve - vc) / a, "early")
+    r = a if ve >= vs else -b
+    tau = _time_to_cover(d, vs, r)
+    return CatchUpProfile(d, t, vs, ve, vs + r * tau, r, 0.0, tau, 0.0, 0.0, "early")
 
 
 def _time_to_cover(d: float, v: float, r: float) -> float:
@@ -336,12 +354,14 @@ def round_trip_fuel_g(
     accel_mps2: float,
     decel_mps2: float,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(fuel_g, on_time)`` of :func:`catch_up_profile` from ``v_mps`` back to ``v_mps``, vectorized in time.
+    """``(fuel_g, meets)`` of :func:`catch_up_profile` from ``v_mps`` back to ``v_mps``, vectorized in time.
 
     Closed form of the profile for equal start and end speed V: with δ = D − V·T and
     α = (1/a + 1/b)/2 the cruise speed is V ± 2|δ| / (T + sqrt(T² − 4α|δ|)) (faster when δ > 0:
-    speed up at a, slow down at b; slower otherwise: slow down at b, speed up at a). Where no such
-    profile exists under the cap (``on_time`` False) the fuel is that of the chase at V̂f.
+    speed up at a, slow down at b; slower otherwise: slow down at b, speed up at a). ``meets`` is
+    False where the vehicle cannot be on time under the cap: the fuel is then that of the chase at V̂f.
+    Where it cannot lose enough time (T² < 4α|δ|, a zone shorter than α·V²) it arrives early, meets,
+    and burns the fuel of the ``"early"`` profile: slow down to sqrt(V² − D/α) and back, no cruise.
     """
     a, b = accel_mps2, decel_mps2
     t = np.asarray(time_s, dtype=float)
@@ -353,7 +373,9 @@ def round_trip_fuel_g(
     faster = dev >= 0
     vc = np.where(faster, v_mps + u, v_mps - u)
     on_time = (t > 0) & (disc >= 0) & (vc <= v_cap_mps * (1 + 1e-12)) & (vc >= 0)
-    vc = np.where(on_time, np.clip(vc, 0.0, v_cap_mps), v_mps)
+    early = ~faster & ~on_time  # then D < α·V²: sqrt below is real
+    vc_early = math.sqrt(max(v_mps * v_mps - distance_m / alpha, 0.0))
+    vc = np.where(on_time, np.clip(vc, 0.0, v_cap_mps), np.where(early, vc_early, v_mps))
     u = np.abs(vc - v_mps)
     t1 = np.where(faster, u / a, u / b)
     t3 = np.where(faster, u / b, u / a)
@@ -363,5 +385,6 @@ def round_trip_fuel_g(
     change = (integ.antiderivative(vc, a) - integ.antiderivative(v_mps, a)) / a
     change = change + (integ.antiderivative(vc, -b) - integ.antiderivative(v_mps, -b)) / b
     fuel = np.where(faster, change, -change) / 1000.0 + integ.cruise_g(vc, cruise)
+    meets = on_time | early
     chase = integ.profile_g(_chase(distance_m, 0.0, v_mps, v_mps, a, b, v_cap_mps))
-    return np.where(on_time, fuel, chase), on_time
+    return np.where(meets, fuel, chase), meets

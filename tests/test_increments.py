@@ -147,6 +147,20 @@ def test_complete_delta_f1_keeps_c0_and_the_coasting_cut():
     assert delta_f1_g(0.0, HDV, 1000.0, V0, CAP, variant="complete", gap_s=1.0) > 0
 
 
+def test_complete_chain_member_on_a_short_zone_arrives_early_and_still_platoons():
+    # D1 = 200 m cannot absorb a 10 s gap (the most a follower can lose there is 4.9 s): it slows
+    # down and back as far as the zone allows, arrives early behind its leader, and still platoons.
+    vc = math.sqrt(V0**2 - 200.0 / 1.5)
+    assert (V0 - vc) * 3.0 - 200.0 / V0 < 10.0
+    for fm in (HDV, PC):
+        f1 = delta_f1_g(0.0, fm, 200.0, V0, CAP, gap_s=10.0)
+        tc = delta_tc_g(0.0, fm, 200.0, 1000.0, V0, CAP, 0.1, gap_s=10.0)
+        assert tc == pytest.approx(f1 + delta_f2_g(fm, 1000.0, V0, 0.1), rel=1e-12)
+        _, v = catch_up_profile(200.0, 200.0 / V0 + 10.0, V0, V0, 0.5, 1.0, CAP).sample(0.001)
+        base_g = float(fm.rate_mg_s(V0, 0.0)) * 200.0 / V0 / 1000.0
+        assert f1 == pytest.approx(fm.profile_fuel_g(v, 0.001) - base_g, abs=0.02)
+
+
 def test_delta_f2_is_eta_theta_d2():
     theta = (HDV.c0 + HDV.c3 * V0) / 3.6 / V0 / 1000.0  # g/m
     assert delta_f2_g(HDV, 5000.0, V0, 0.1) == pytest.approx(-0.1 * theta * 5000.0, rel=1e-12)

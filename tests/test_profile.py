@@ -107,6 +107,22 @@ def test_early_profile_when_even_the_slowest_arrives_too_soon():
     assert p.cruise_speed_mps < V0
 
 
+def test_early_profile_loses_the_most_time_the_zone_allows_and_ends_at_the_end_speed():
+    # 200 m cannot absorb a 30 s arrival from V0: slowing to v_c at 1 m/s² and back at 0.5 m/s²
+    # covers (V0² − v_c²)/2 + (V0² − v_c²)/1 = 1.5·(V0² − v_c²) m, so v_c² = V0² − 200/1.5; a deeper
+    # dip would need more road to get back to V0.
+    vc = math.sqrt(V0**2 - 200.0 / 1.5)
+    for t in (30.0, 300.0):
+        p = catch_up_profile(200.0, t, V0, V0, 0.5, 1.0, CAP)
+        assert p.status == "early" and not p.feasible
+        assert p.cruise_speed_mps == pytest.approx(vc, rel=1e-12) and p.cruise_s == 0.0
+        assert (p.accel1_mps2, p.accel3_mps2) == (-1.0, 0.5)
+        assert p.final_speed_mps == pytest.approx(V0, rel=1e-12)
+        assert float(p.distance_at(p.duration_s)) == pytest.approx(200.0, rel=1e-12)
+        assert p.duration_s == pytest.approx((V0 - vc) * (1 / 0.5 + 1 / 1.0), rel=1e-12)
+        assert p.duration_s < t
+
+
 def test_too_fast_to_slow_down_in_time_is_early_and_brakes_towards_the_end_speed():
     p = catch_up_profile(22.32, 1.57, 15.287, V0, 0.5, 1.0, CAP)
     assert p.status == "early" and p.accel1_mps2 == -1.0
@@ -206,6 +222,17 @@ def test_vectorized_round_trip_equals_the_scalar_profile(t):
     p = catch_up_profile(1000.0, t, V0, V0, 0.5, 1.0, CAP)
     assert bool(on_time[0]) == p.feasible
     assert float(fuel[0]) == pytest.approx(integ.profile_g(p), rel=1e-9)
+
+
+@pytest.mark.parametrize("fm", [HDV, PC], ids=["HDV_D_EU6", "PC_G_EU4"])
+def test_round_trip_that_cannot_lose_enough_time_arrives_early_and_meets(fm):
+    integ = FuelIntegrator(fm, 20.0)
+    fuel, meets = round_trip_fuel_g(integ, np.array([30.0, 60.0]), 200.0, V0, CAP, 0.5, 1.0)
+    p = catch_up_profile(200.0, 30.0, V0, V0, 0.5, 1.0, CAP)
+    assert p.status == "early" and bool(meets.all())
+    assert fuel[0] == fuel[1] == pytest.approx(integ.profile_g(p), rel=1e-9)
+    _, v = p.sample(0.001)  # SUMO-style time series, independent of the integrator
+    assert float(fuel[0]) == pytest.approx(fm.profile_fuel_g(v, 0.001), rel=2e-3)
 
 
 def test_integrator_rejects_speeds_outside_its_table():
