@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import contextlib
 import inspect
+import math
 import sys
 import tempfile
 import time
@@ -32,6 +33,7 @@ from platoonopt.params import RunParams
 from platoonopt.results import RunResult
 from platoonopt.sumo import metrics
 from platoonopt.sumo.backend import open_sumo
+from platoonopt.sumo.boundaries import write_loops
 from platoonopt.sumo.loop import ClosedLoop
 
 if TYPE_CHECKING:
@@ -168,7 +170,11 @@ def simulate(
     output_dir.mkdir(parents=True, exist_ok=True)
     tripinfo = output_dir / "tripinfo.xml"
     warnings = output_dir / "sumo-messages.log"
+    loops_file = output_dir / "zone-boundaries.add.xml"
+    loops = write_loops(built.net_file, built.junctions, loops_file)
     extra = [
+        "--additional-files",
+        f"{Path(built.additional_file).resolve()},{loops_file.resolve()}",
         "--seed",
         str(int(seed)),
         "--tripinfo-output",
@@ -193,7 +199,7 @@ def simulate(
                 raise SimulationError(
                     f"{built.sumocfg_file} steps {step:g} s but step_length_s is {params.step_length_s:g}"
                 )
-            loop = ClosedLoop(conn, built, params, controller, progress=reporter)
+            loop = ClosedLoop(conn, built, params, controller, loops, progress=reporter)
             loop.run(built.duration_s)
     finally:
         conn.close()
@@ -305,18 +311,20 @@ def _folder(path: str | Path | None) -> Iterator[Path]:
         yield Path(tmp)
 
 
-def _progress_printer(label: str) -> ProgressFn:
+def _progress_printer(label: str, min_interval_s: float = 0.25) -> ProgressFn:
+    """A progress reporter writing one updating line to stderr, at most every ``min_interval_s``."""
     start = time.perf_counter()
+    last = [-math.inf]
 
     def report(t_s: float, end_s: float) -> None:
-        wall = time.perf_counter() - start
+        now = time.perf_counter()
+        if now - last[0] < min_interval_s and t_s < end_s:
+            return
+        last[0] = now
+        wall = now - start
         pct = 100.0 * t_s / end_s if end_s > 0 else 100.0
         speed = t_s / wall if wall > 0 else 0.0
-        print(
-            f"\r{label or 'run'}: {t_s:7.0f}/{end_s:.0f} s simulated ({pct:5.1f} %, {speed:6.0f}x real time)",
-            end="",
-            file=sys.stderr,
-            flush=True,
-        )
+        line = f"{label or 'run'}: {t_s:.0f}/{end_s:.0f} s simulated ({pct:.0f} %, {speed:.0f}x real time)"
+        print(f"\r{line:<72}", end="", file=sys.stderr, flush=True)
 
     return report

@@ -1,58 +1,34 @@
 """One closed-loop simulation: step SUMO, book fuel, detect, observe, decide, apply commands.
 
-Per SUMO step (``step_length_s``): one ``getIDList`` and one ``getFuelConsumption`` per vehicle
-(mapped over the id tuple with libsumo's compiled getter) into the fuel ledger; one
-``getLastStepVehicleIDs`` per zone edge (plus lane positions on edges a zone covers in part) for the
-zone split; one ``getVehicleData`` per D1 detector for detection events (first passage of each CAV
-per junction, time interpolated within the step by SUMO); the platoon manager's role switches; a
-road check of the CAVs between a detector and their junction, for junction passages. Every
-``control_period_s`` the controller gets an :class:`~platoonopt.controllers.base.Observation` and its
-commands are applied here, and only here.
-
-Commands: ``SetSpeed`` sets speed mode 95 (SUMO's default 31 plus "disregard the lane speed limit",
-so a catching-up truck may exceed lane limit × speedFactor; its vType ``maxSpeed`` = V̂f still caps
-it) and ``setSpeed(min(speed, v_cap_mps))``; a speed command to a member already switched to the
-CACC follower type is ignored (the CACC model drives it). ``ReleaseSpeed`` sets ``setSpeed(-1)`` and
-mode 31. ``JoinPlatoon`` / ``LeavePlatoon`` go to the :class:`~platoonopt.sumo.platoons.PlatoonManager`.
+Per SUMO step (``step_length_s``): one ``getFuelConsumption`` per vehicle, mapped over the tuple of
+vehicles in the network (kept from SUMO's departed/arrived lists, so no ``getIDList``) with
+libsumo's compiled getter, into the fuel ledger; one ``getVehicleData`` per zone boundary loop
+(:mod:`platoonopt.sumo.boundaries`, the D1 detectors among them), which gives SUMO's interpolated
+crossing times for the zone split, the detection events (first passage of each CAV per junction)
+and the junction passages (a CAV crossing the end of an approach edge); the platoon manager's role
+switches. Every ``control_period_s`` the controller gets an
+:class:`~platoonopt.controllers.base.Observation`; its commands are applied by
+:class:`~platoonopt.sumo.commands.CommandApplier`.
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
 
 import numpy as np
 
-from platoonopt.controllers.base import (
-    Command,
-    Controller,
-    DetectionEvent,
-    JoinPlatoon,
-    JunctionPassage,
-    LeavePlatoon,
-    Observation,
-    ReleaseSpeed,
-    SetSpeed,
-)
-from platoonopt.errors import ConfigError
+from platoonopt.controllers.base import Controller, DetectionEvent, JunctionPassage, Observation
 from platoonopt.layout import BuiltScenario, JunctionLayout
 from platoonopt.params import RunParams
-from platoonopt.sumo.backend import SPEED_MODE_COMMANDED, SPEED_MODE_DEFAULT, SumoConnection
+from platoonopt.sumo.backend import SumoConnection
+from platoonopt.sumo.boundaries import BoundaryLoop
+from platoonopt.sumo.commands import CommandApplier
 from platoonopt.sumo.events import EventLog
 from platoonopt.sumo.ledger import FuelLedger
 from platoonopt.sumo.observe import VehicleStates
-from platoonopt.sumo.platoons import PlatoonManager, Role
+from platoonopt.sumo.platoons import PlatoonManager
 from platoonopt.sumo.zones import ZoneMap
-
-
-@dataclass
-class _Pending:
-    """A detected CAV on its way to the junction."""
-
-    junction_index: int
-    branch: str
-    approach_edge: str
-    on_approach: bool = False
 
 
 class ClosedLoop:
@@ -64,6 +40,7 @@ class ClosedLoop:
         built: BuiltScenario,
         params: RunParams,
         controller: Controller,
+        loops: Sequence[BoundaryLoop],
         *,
         progress: Callable[[float, float], None] | None = None,
     ) -> None:
@@ -80,6 +57,7 @@ class ClosedLoop:
         lane = conn.lane
         self.zones = ZoneMap(self.junctions, lane.getLength, lane.getLinks, conn.edge.getLaneNumber)
         self.cav_types = frozenset({built.cav_type_id, built.cacc_type_id})
+        self.commands = CommandApplier(conn, self.events, params.v_cap_mps)
         self.platoons = PlatoonManager(
             conn,
             self.events,
@@ -89,39 +67,43 @@ class ClosedLoop:
             r2_m=params.r2_m,
             max_size=params.max_platoon_size,
             step_length_s=self.dt_s,
-            release_speed=self._release_speed,
+            release_speed=self.commands.release,
             v_cap_mps=params.v_cap_mps,
         )
+        self.commands.platoons = self.platoons
+        self._loops = [(lp.loop_id, tuple(lp.roles), lp.passage) for lp in loops]
+        self._d1 = {
+            det: (j, branch)
+            for j, jl in enumerate(self.junctions)
+            for branch, dets in jl.detectors.items()
+            for det in dets
+        }
         # per vehicle (by ledger slot)
         self.type_ids: list[str] = []
         self.depart_s: list[float] = []
         self.arrival_s: dict[int, float] = {}
+        self._alive: dict[str, int] = {}  # vehicles in the network -> slot
+        self._ids: tuple[str, ...] = ()
+        self._slots = np.zeros(0, dtype=np.intp)
         # controlled vehicles in the network: id -> route (edge ids)
         self.cav_routes: dict[str, tuple[str, ...]] = {}
-        self.all_cav_routes: dict[str, tuple[str, ...]] = {}
         self._detected: set[tuple[str, int]] = set()
-        self._pending: dict[str, list[_Pending]] = {}
-        self._commanded: dict[str, float] = {}
+        self._passed: set[tuple[str, int]] = set()
         self._detections: list[DetectionEvent] = []
         self._passages: list[JunctionPassage] = []
         self._exited: list[str] = []
-        self._detectors = [
-            (j, branch, det)
-            for j, jl in enumerate(self.junctions)
-            for branch, dets in jl.detectors.items()
-            for det in dets
-        ]
         self.collisions = 0
         self.colliding_vehicles = 0
         self.teleports = 0
         self.steps = 0
         self.time_s = 0.0
+        self.controller_wall_s = 0.0
         self.detections_per_junction = np.zeros((len(self.junctions), 2), dtype=int)  # main, ramp
         self.passages_per_junction = np.zeros(len(self.junctions), dtype=int)
 
     # ---------------------------------------------------------------- the loop
     def run(self, end_s: float) -> None:
-        """Step until ``end_s`` (or until no vehicle is left to come)."""
+        """Step until ``end_s`` (or until no vehicle is left to come), then close the zone books."""
         sim = self.conn.simulation
         report_every = max(1, int(round(10.0 / self.dt_s)))
         while self.time_s < end_s - 1e-9 and (self.steps == 0 or sim.getMinExpectedNumber() > 0):
@@ -130,6 +112,7 @@ class ClosedLoop:
                 self.control()
             if self.progress is not None and self.steps % report_every == 0:
                 self.progress(self.time_s, end_s)
+        self.ledger.finish()
         if self.progress is not None:
             self.progress(self.time_s, end_s)
 
@@ -138,83 +121,66 @@ class ClosedLoop:
         conn.step()
         self.steps += 1
         t = self.time_s = sim.getTime()
+        changed = False
         departed = sim.getDepartedIDList()
-        for v in departed:
-            self._on_depart(v, t)
         arrived = sim.getArrivedIDList()
+        if departed:
+            gone = set(arrived)
+            for v in departed:
+                self._on_depart(v, gone)
+            departed = tuple(v for v in departed if v not in gone)
+            changed = True
         if arrived:
             ledger.book_arrivals(ledger.slots(arrived))
             for v in arrived:
                 self._on_arrive(v, t)
-        ids = conn.vehicle.getIDList()
-        slots = ledger.slots(ids)
-        ledger.begin_step(slots, np.fromiter(map(conn.fuel_mg_s, ids), dtype=float, count=len(ids)))
-        if departed:
-            ledger.skip_departures(ledger.slots(departed))
+            changed = True
+        if changed:
+            self._ids = tuple(self._alive)
+            self._slots = np.fromiter(self._alive.values(), dtype=np.intp, count=len(self._alive))
+        ids = self._ids
+        rates = np.fromiter(map(conn.fuel_mg_s, ids), dtype=float, count=len(ids))
+        ledger.begin_step(self._slots, rates, ledger.slots(departed) if departed else None)
         if self.platoons.has_followers:
             platooned = self.platoons.update(t, self.cav_routes)
             if platooned:
                 ledger.mark_platooned(ledger.slots(platooned))
-        self._book_zones()
-        ledger.end_step(slots)
-        self._read_detectors(t)
-        if self._pending:
-            self._check_passages(t)
+        if departed:
+            self._open_zones_at_departure(departed)
+        self._read_loops(t)
+        if sim.getStartingTeleportNumber():
+            for v in sim.getStartingTeleportIDList():
+                self.teleports += 1
+                ledger.close_all(ledger.slot_of[v])
         collisions = sim.getCollisions()
         if collisions:
             self.collisions += len(collisions)
             self.colliding_vehicles += sim.getCollidingVehiclesNumber()
-        self.teleports += sim.getStartingTeleportNumber()
 
-    def _book_zones(self) -> None:
-        conn, ledger, zones = self.conn, self.ledger, self.zones
-        for edge in zones.edges:
-            ids = conn.edge_vehicle_ids(edge)
-            if not ids:
-                continue
-            slots = ledger.slots(ids)
-            pos = None
-            if zones.needs_position[edge]:
-                pos = np.fromiter(map(conn.lane_position_m, ids), dtype=float, count=len(ids))
-            for piece in zones.pieces_by_edge[edge]:
-                if piece.full or pos is None:
-                    inside = slots
-                else:
-                    seg = piece.segment
-                    inside = slots[(pos >= seg.start_m) & (pos <= seg.end_m)]
-                ledger.set_members(piece.z, inside)
-        # split the steps in which vehicles crossed a zone boundary by the distance on each side
-        step_m = self.dt_s
-        for z, entered, left in ledger.crossings():
-            for slots, entering in ((entered, True), (left, False)):
-                if not slots.size:
-                    continue
-                fraction = np.empty(slots.size)
-                for k, slot in enumerate(slots):
-                    v = ledger.ids[slot]
-                    moved = conn.speed_mps(v) * step_m
-                    edge, pos = conn.road_id(v), conn.lane_position_m(v)
-                    if moved <= 1e-9:
-                        fraction[k] = 1.0 if entering else 0.0
-                    elif entering:
-                        into = zones.distance_into_m(z, edge, pos)
-                        fraction[k] = 1.0 if into is None else into / moved
-                    else:
-                        fraction[k] = 1.0 - zones.distance_beyond_m(z, edge, pos) / moved
-                ledger.set_inside_fraction(z, slots, fraction)
-
-    def _on_depart(self, v: str, t: float) -> None:
+    def _on_depart(self, v: str, gone: set[str]) -> None:
         slot = self.ledger.add(v)
+        self.depart_s.append(self.time_s)
+        if v in gone:  # inserted and removed within one step: nothing to read
+            self.type_ids.append("")
+            return
+        self._alive[v] = slot
         type_id = self.conn.vehicle.getTypeID(v)
         self.type_ids.append(type_id)
-        self.depart_s.append(t)
-        assert slot == len(self.type_ids) - 1
         if type_id in self.cav_types:
-            route = tuple(self.conn.vehicle.getRoute(v))
-            self.cav_routes[v] = route
-            self.all_cav_routes[v] = route
+            self.cav_routes[v] = tuple(self.conn.vehicle.getRoute(v))
+
+    def _open_zones_at_departure(self, departed: Sequence[str]) -> None:
+        """Vehicles inserted inside a zone are in it from the start."""
+        conn, ledger = self.conn, self.ledger
+        for v in departed:
+            edge = conn.road_id(v)
+            if edge not in self.zones.pieces_by_edge:
+                continue
+            for z in self.zones.zones_at(edge, conn.lane_position_m(v)):
+                ledger.enter(ledger.slot_of[v], z)
 
     def _on_arrive(self, v: str, t: float) -> None:
+        self._alive.pop(v, None)
         slot = self.ledger.slot_of.get(v)
         if slot is None:
             return
@@ -222,19 +188,40 @@ class ClosedLoop:
         if v in self.cav_routes:
             del self.cav_routes[v]
             self.platoons.on_exit(t, v)
-            self._pending.pop(v, None)
-            self._commanded.pop(v, None)
+            self.commands.forget(v)
             self._exited.append(v)
 
-    def _read_detectors(self, t: float) -> None:
+    def _read_loops(self, t: float) -> None:
         get_data = self.conn.inductionloop.getVehicleData
-        for j, branch, det in self._detectors:
-            for row in get_data(det):
+        ledger = self.ledger
+        since = t - self.dt_s - 1e-9
+        for loop_id, roles, passage in self._loops:
+            rows = get_data(loop_id)
+            if not rows:
+                continue
+            for row in rows:
+                entry = row[2] if row[2] >= 0 else t
+                if entry <= since:
+                    continue  # still on the loop since an earlier step
                 v = row[0]
-                if v not in self.cav_routes or (v, j) in self._detected:
+                slot = ledger.slot_of.get(v)
+                if slot is None or v not in self._alive:
                     continue
-                self._detected.add((v, j))
-                self._on_detection(v, j, branch, float(row[2]) if row[2] >= 0 else t)
+                after_s = t - entry
+                for zone, sign in roles:
+                    if sign > 0:
+                        ledger.enter(slot, zone, after_s)
+                    elif ledger.leave(slot, zone, after_s) and v in self.cav_routes and passage is None:
+                        j = zone // 2
+                        self.events.add(entry, "left_zone", v, junction_id=self.junctions[j].junction_id)
+                if v in self.cav_routes:
+                    d1 = self._d1.get(loop_id)
+                    if d1 is not None and (v, d1[0]) not in self._detected:
+                        self._detected.add((v, d1[0]))
+                        self._on_detection(v, d1[0], d1[1], entry)
+                    if passage is not None and (v, passage[0]) not in self._passed:
+                        self._passed.add((v, passage[0]))
+                        self._on_passage(v, passage[0], passage[1], entry)
 
     def _on_detection(self, v: str, j: int, branch: str, entry_s: float) -> None:
         layout = self.junctions[j]
@@ -243,45 +230,18 @@ class ClosedLoop:
         remaining = route[max(index, 0) :]
         speed = self.conn.speed_mps(v)
         dist = layout.coordination_zone[branch][0].offset_m  # the detector sits at the zone's start
-        event = DetectionEvent(v, layout.junction_id, branch, entry_s, speed, dist, remaining)
-        self._detections.append(event)
+        self._detections.append(
+            DetectionEvent(v, layout.junction_id, branch, entry_s, speed, dist, remaining)
+        )
         self.detections_per_junction[j, 0 if branch == "main" else 1] += 1
         self.events.add(entry_s, "detection", v, junction_id=layout.junction_id, branch=branch, value=speed)
-        approach = layout.approach_edges[branch]
-        if approach in remaining and layout.merge_edge in remaining:
-            self._pending.setdefault(v, []).append(_Pending(j, branch, approach))
 
-    def _check_passages(self, t: float) -> None:
-        conn = self.conn
-        for v in list(self._pending):
-            road = conn.road_id(v)
-            waiting = []
-            for p in self._pending[v]:
-                if road == p.approach_edge:
-                    p.on_approach = True
-                    waiting.append(p)
-                elif p.on_approach:
-                    self._on_passage(v, p, road, t)
-                elif road.startswith(":") or self.zones.locate(road, conn.lane_position_m(v)).junction_id:
-                    waiting.append(p)  # still upstream in the zone
-                else:
-                    layout = self.junctions[p.junction_index]
-                    self.events.add(
-                        t, "left_zone", v, junction_id=layout.junction_id, branch=p.branch, detail=road
-                    )
-            if waiting:
-                self._pending[v] = waiting
-            else:
-                del self._pending[v]
-
-    def _on_passage(self, v: str, p: _Pending, road: str, t: float) -> None:
-        layout = self.junctions[p.junction_index]
-        past = self.zones.locate(road, self.conn.lane_position_m(v)).dist_past_junction_m or 0.0
+    def _on_passage(self, v: str, j: int, branch: str, entry_s: float) -> None:
+        layout = self.junctions[j]
         speed = self.conn.speed_mps(v)
-        crossed = t - min(past / speed, self.dt_s) if speed > 0.1 else t
-        self._passages.append(JunctionPassage(v, layout.junction_id, p.branch, crossed))  # type: ignore[arg-type]
-        self.passages_per_junction[p.junction_index] += 1
-        self.events.add(crossed, "passage", v, junction_id=layout.junction_id, branch=p.branch, value=speed)
+        self._passages.append(JunctionPassage(v, layout.junction_id, branch, entry_s))  # type: ignore[arg-type]
+        self.passages_per_junction[j] += 1
+        self.events.add(entry_s, "passage", v, junction_id=layout.junction_id, branch=branch, value=speed)
 
     # ---------------------------------------------------------------- control
     def control(self) -> None:
@@ -299,45 +259,13 @@ class ClosedLoop:
         self._detections.clear()
         self._passages.clear()
         self._exited.clear()
+        wall0 = time.perf_counter()
         commands = self.controller.decide(obs)
+        self.controller_wall_s += time.perf_counter() - wall0
         states.expire()
         if commands:
-            self.apply(t, commands)
+            self.commands.apply(t, commands, self.cav_routes, getattr(self.controller, "name", "controller"))
 
     def _platoon_info(self, v: str) -> tuple[str | None, bool, bool]:
         pm = self.platoons
         return pm.platoon_leader(v), pm.is_platooned(v), pm.in_platoon(v)
-
-    def apply(self, t: float, commands: Sequence[Command]) -> None:
-        """Turn controller commands into SUMO calls (the only place that does)."""
-        vehicle = self.conn.vehicle
-        for cmd in commands:
-            if isinstance(cmd, SetSpeed):
-                v = cmd.vehicle_id
-                if v not in self.cav_routes or self.platoons.role(v) is Role.FOLLOWER:
-                    continue
-                speed = min(max(float(cmd.speed_mps), 0.0), self.params.v_cap_mps)
-                previous = self._commanded.get(v)
-                if previous is None:
-                    vehicle.setSpeedMode(v, SPEED_MODE_COMMANDED)
-                    self.events.add(t, "speed_command", v, value=speed)
-                if previous is None or abs(previous - speed) > 1e-9:
-                    vehicle.setSpeed(v, speed)
-                    self._commanded[v] = speed
-            elif isinstance(cmd, ReleaseSpeed):
-                self._release_speed(t, cmd.vehicle_id)
-            elif isinstance(cmd, JoinPlatoon):
-                self.platoons.join(t, cmd.vehicle_id, cmd.leader_id, cmd.junction_id, self.cav_routes)
-            elif isinstance(cmd, LeavePlatoon):
-                self.platoons.leave(t, cmd.vehicle_id)
-            else:
-                raise ConfigError(
-                    "controller", f"{self.controller.name!r} returned an unknown command {cmd!r}"
-                )
-
-    def _release_speed(self, t: float, v: str) -> None:
-        if self._commanded.pop(v, None) is None or v not in self.cav_routes:
-            return
-        self.conn.vehicle.setSpeed(v, -1)
-        self.conn.vehicle.setSpeedMode(v, SPEED_MODE_DEFAULT)
-        self.events.add(t, "speed_release", v)

@@ -209,4 +209,5 @@ def summary(
         "sim_time_s": float(loop.time_s),
         "steps": int(loop.steps),
         "wall_time_s": float(wall_time_s),
+        "controller_wall_s": float(loop.controller_wall_s),
     }

@@ -1,9 +1,8 @@
 """Edge -> zone lookup for the coordination and cruising zones of every junction.
 
 A :class:`ZoneMap` turns the :class:`~platoonopt.layout.JunctionLayout` segments into *pieces* grouped
-by edge, so that the executor can book zone fuel with one ``edge.getLastStepVehicleIDs`` per zone edge
-and step (plus ``getLanePosition`` only on edges a zone covers in part), and can locate a single
-vehicle (edge, lane position) in every zone it is in.
+by edge, so that the executor can locate a single vehicle (edge, lane position) in every zone it is
+in: for the controllers' vehicle states, and for vehicles inserted inside a zone.
 
 Internal (junction-crossing) lanes belong to the zone around them: those between two edges of one
 zone, and the lanes crossing the junction itself from either approach onto the merge edge, which
@@ -38,12 +37,6 @@ class ZonePiece:
     def z(self) -> int:
         """Index of the piece's zone among all zones (:func:`~platoonopt.sumo.ledger.zone_index`)."""
         return zone_index(self.zone, self.junction_index)
-
-    def distance_into_m(self, pos_m: float) -> float:
-        """Distance driven inside the zone since its start (detector or junction)."""
-        if self.zone == COORDINATION:
-            return self.zone_length_m - self.distance_m(pos_m)
-        return self.distance_m(pos_m)
 
     def distance_m(self, pos_m: float) -> float:
         """Distance to the junction (coordination) or past it (cruise) at lane position ``pos_m``."""
@@ -128,10 +121,6 @@ class ZoneMap:
         self.pieces_by_edge: dict[str, tuple[ZonePiece, ...]] = {
             e: tuple(sorted(ps, key=lambda p: -p.zone)) for e, ps in by_edge.items()
         }
-        self.edges: tuple[str, ...] = tuple(self.pieces_by_edge)
-        self.needs_position: dict[str, bool] = {
-            e: not all(p.full for p in ps) for e, ps in self.pieces_by_edge.items()
-        }
 
         self._by_zone_edge: dict[tuple[int, str], ZonePiece] = {
             (p.z, e): p for e, ps in self.pieces_by_edge.items() for p in ps
@@ -150,35 +139,13 @@ class ZoneMap:
         full = seg.start_m <= 1e-6 and seg.end_m >= edge_length_m(seg.edge_id) - 1e-6
         return ZonePiece(zone, j, jid, branch, seg, full, zone_length_m)
 
-    def distance_into_m(self, z: int, edge_id: str, pos_m: float) -> float | None:
-        """How far into zone ``z`` a vehicle at ``pos_m`` on ``edge_id`` is (``None``: not inside)."""
-        piece = self._by_zone_edge.get((z, edge_id))
-        if piece is None:
-            return None
-        return piece.distance_into_m(pos_m)
-
-    def distance_beyond_m(self, z: int, edge_id: str, pos_m: float) -> float:
-        """How far past the end of zone ``z`` a vehicle that just left it is.
-
-        Past a coordination zone: its distance past the junction (cruise zone or downstream edges).
-        Past a cruising zone: distance past the junction minus the zone's length. A vehicle that
-        left along another road (an off-ramp) is taken to have left at its current edge's start.
-        """
-        j, kind = divmod(z, 2)
-        layout = self.junctions[j]
-        if kind == 0:  # coordination zone: ends at the junction
-            piece = self._by_zone_edge.get((z + 1, edge_id))
-            if piece is not None:
-                return max(piece.distance_m(pos_m), 0.0)
-            if edge_id in layout.downstream_m:
-                return layout.downstream_m[edge_id] + pos_m
-            return max(pos_m, 0.0)
-        piece = self._by_zone_edge.get((z, edge_id))
-        if piece is not None:  # same edge, beyond the end of a partial piece
-            return max(piece.distance_m(pos_m) - self.cruise_length_m[j], 0.0)
-        if edge_id in layout.downstream_m:
-            return max(layout.downstream_m[edge_id] + pos_m - self.cruise_length_m[j], 0.0)
-        return max(pos_m, 0.0)
+    def zones_at(self, edge_id: str, pos_m: float) -> list[int]:
+        """Indices of every zone containing lane position ``pos_m`` of ``edge_id``."""
+        return [
+            p.z
+            for p in self.pieces_by_edge.get(edge_id, ())
+            if p.full or p.segment.start_m <= pos_m <= p.segment.end_m
+        ]
 
     def locate(self, edge_id: str, pos_m: float) -> Location:
         """The zones a vehicle at ``pos_m`` on ``edge_id`` is in (first junction of each kind wins)."""
