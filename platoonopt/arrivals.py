@@ -14,25 +14,28 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+#: c(s, k): cost (g) of the k-th trailing member at total headway s (s) behind its platoon leader.
 MemberCost = Callable[[np.ndarray, int], np.ndarray]
 
 
 def expected_cost_per_vehicle_g(
-    r: float,
-    lam: float,
+    threshold_s: float,
+    rate_per_s: float,
     member_cost_g: MemberCost,
     max_size: int,
     t0_s: float,
     points: int = 200,
 ) -> float:
-    """Expected cost per vehicle (g) of threshold ``r`` for Poisson arrivals of rate ``lam`` (1/s).
+    """Expected cost per vehicle (g) of threshold r = ``threshold_s`` for Poisson arrivals of rate
+    λ = ``rate_per_s``; extends the paper's single-pair analysis.
 
     ``member_cost_g(s, k)`` is the cost of the k-th trailing member at total headway s behind its
     platoon leader. Headways of ``t0_s`` (D1/V0) or more never join: the previous leader is past.
     Renewal-reward: (Σ_k ∫ c(s, k)·λ^k·e^(−λs)·g_k(s) ds) / E[size], E[size] = Σ_{k<max} p^k,
     p = 1 − e^(−λr); g_1 = 1 on [0, r], g_{k+1}(s) = ∫_{s−r}^{s} g_k, on a grid of ``points`` steps per r.
     """
-    r = min(r, t0_s)  # a headway of D1/V0 or more leaves the previous leader alone: a new platoon starts
+    r = min(threshold_s, t0_s)  # a headway of D1/V0 or more leaves the previous leader alone
+    lam = rate_per_s
     if r <= 0:
         return 0.0
     p = -math.expm1(-lam * r)

@@ -20,9 +20,11 @@ import csv
 import math
 import subprocess
 import tempfile
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from functools import cache
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -68,14 +70,14 @@ HEAVY_DIESEL_CLASSES = frozenset({"HDV", "Bus", "Coach"})
 
 #: SUMO 1.28 vClass defaults (``SUMOVTypeParameter::VClassDefaultValues``, read back through libsumo):
 #: vClass -> (mass_kg, width_m, height_m). SUMO's default frontSurfaceArea is width·height·π/4.
-VCLASS_DEFAULTS: dict[str, tuple[float, float, float]] = {
+VCLASS_DEFAULTS: Mapping[str, tuple[float, float, float]] = MappingProxyType({
     "passenger": (1500.0, 1.8, 1.5),
     "delivery": (5000.0, 2.16, 2.86),
     "truck": (4500.0, 2.4, 2.4),
     "trailer": (13000.0, 2.55, 4.0),
     "bus": (12000.0, 2.5, 3.4),
     "coach": (25000.0, 2.6, 4.0),
-}
+})
 
 
 def default_vehicle_class(emission_class: str) -> str:
@@ -173,7 +175,11 @@ class FuelModel:
 
     # ------------------------------------------------------------------ rates
     def rate_mg_s_raw(self, v_mps: ArrayLike, a_mps2: ArrayLike) -> np.ndarray:
-        """The polynomial / 3.6 in mg/s, without clamp or coasting cut (``HelpersHBEFA3::compute``)."""
+        """The polynomial / 3.6 in mg/s, without clamp or coasting cut (``HelpersHBEFA3::compute``).
+
+        This is the paper's eq. ``Eq.fuel_rate``; the paper calls its unit mL/s, but SUMO's
+        coefficients are g/h, so the polynomial is g/h and /3.6 gives mg/s.
+        """
         v = _speeds(v_mps)
         a = _finite("a_mps2", a_mps2)
         return (self.c0 + self.c1 * v * a + self.c2 * v * a * a + self.c3 * v + self.c4 * v * v
@@ -288,8 +294,8 @@ def _fitted(name: str) -> FuelModel:
 
 
 @cache
-def _shipped_table() -> dict[str, FuelModel]:
-    return read_table(models_dir() / TABLE_FILE)
+def _shipped_table() -> Mapping[str, FuelModel]:
+    return MappingProxyType(read_table(models_dir() / TABLE_FILE))
 
 
 def read_table(path: Path) -> dict[str, FuelModel]:

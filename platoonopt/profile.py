@@ -336,7 +336,12 @@ class FuelIntegrator:
 def shortest_time_s(
     distance_m: float, v_mps: float, v_cap_mps: float, accel_mps2: float, decel_mps2: float
 ) -> float:
-    """Shortest time to cover ``distance_m`` starting and ending at ``v_mps`` without exceeding the cap."""
+    """Shortest time to cover ``distance_m`` starting and ending at ``v_mps`` without exceeding the cap.
+
+    Not in the paper (whose follower changes speed instantly, so its limit is D1/V̂f): speed up at
+    ``accel_mps2`` towards the cap, cruise there, slow down at ``decel_mps2``; a triangle below the
+    cap when the distance is too short to reach it.
+    """
     a, b = accel_mps2, decel_mps2
     ramp = (v_cap_mps**2 - v_mps**2) * (1.0 / (2.0 * a) + 1.0 / (2.0 * b))
     if ramp <= distance_m:
