@@ -117,13 +117,16 @@ def test_per_metre_and_theta(hdv: FuelModel) -> None:
 
 
 def test_profile_fuel(hdv: FuelModel) -> None:
-    steady_g = 10 * 0.5 * float(hdv.rate_mg_s(20.0, 0.0)) / 1000
+    # HDV: f = (8358 + 2226·v·a + 551.4·v) / 3.6 mg/s, and 0 while braking harder than the cut (~−0.4)
+    def poly_mg_s(v: float, a: float) -> float:
+        return (8358.0 + 2226.0 * v * a + 551.4 * v) / 3.6
+
+    steady_g = 10 * 0.5 * poly_mg_s(20.0, 0.0) / 1000
     assert hdv.profile_fuel_g([20.0] * 10, 0.5) == pytest.approx(steady_g, rel=1e-14)
-    speeds = np.array([10.0, 11.0, 12.5, 12.5, 11.0, 8.0])
-    dt = 0.5
-    accel = np.array([0.0, 2.0, 3.0, 0.0, -3.0, -6.0])  # first sample: a = 0
-    expected = sum(float(hdv.rate_mg_s(v, a)) for v, a in zip(speeds, accel, strict=True)) * dt / 1000
-    assert hdv.profile_fuel_g(speeds, dt) == pytest.approx(expected, rel=1e-14)
+    speeds = [10.0, 11.0, 12.5, 12.5, 11.0, 8.0]
+    # accelerations by backward difference over dt = 0.5 s: first sample 0, then 2, 3, 0, −3, −6
+    expected_mg = poly_mg_s(10.0, 0.0) + poly_mg_s(11.0, 2.0) + poly_mg_s(12.5, 3.0) + poly_mg_s(12.5, 0.0)
+    assert hdv.profile_fuel_g(speeds, 0.5) == pytest.approx(expected_mg * 0.5 / 1000, rel=1e-14)
 
 
 def test_volume_and_fuel_kind(hdv: FuelModel, car: FuelModel) -> None:

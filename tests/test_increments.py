@@ -134,7 +134,7 @@ def test_complete_delta_f1_is_the_profile_fuel_minus_cruising(fm, h, gap):
     assert got == pytest.approx(want, rel=1e-9, abs=1e-9)
     # and against a SUMO-style time series at 1 ms
     _, v = profile.sample(0.001)
-    assert got == pytest.approx(fm.profile_fuel_g(v, 0.001) - base_g, abs=0.05)
+    assert got == pytest.approx(fm.profile_fuel_g(v, 0.001) - base_g, abs=0.01)  # measured: <= 0.005 g
 
 
 def test_complete_delta_f1_keeps_c0_and_the_coasting_cut():

@@ -260,6 +260,10 @@ def test_i210_builds_and_runs_with_multi_edge_zones(tmp_path: Path) -> None:
     built = build_scenario(scenario, tmp_path / "out", seed=2)
     assert [j.junction_id for j in built.junctions] == ["J1", "J2", "J3", "J4", "J5"]
     assert [j.threshold_s for j in built.junctions] == [10.0, 10.0, 10.0, 3.0, 10.0]
+    # From i210.toml with D1 = 1500 m: a main approach is the 300 m weave plus the upstream edges back
+    # from it (J1: 800 + 1300, J3: 1000 + 1200, others one edge >= 1650 m); ramps are 1700/1650 m in
+    # one edge at J2/J4, else 800 m + more. Detectors: one per lane of the zone's first edge, 5 lanes
+    # before J1, 4 after its two-lane off-ramp.
     assert [len(j.coordination_zone["main"]) for j in built.junctions] == [3, 2, 3, 2, 2]
     assert [len(j.coordination_zone["ramp"]) for j in built.junctions] == [2, 1, 2, 1, 2]
     assert [len(j.detectors["main"]) for j in built.junctions] == [5, 4, 4, 4, 4]
