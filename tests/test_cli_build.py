@@ -65,6 +65,7 @@ def test_build_json_describes_every_junction(tmp_path: Path, capsys: pytest.Capt
         (["--set", "nonsense_m=3"], "platoonopt build: error: nonsense_m: unknown parameter"),
         (["--seed", "-3"], "platoonopt build: error: seed: must be an integer in [0, 2147483647], got -3"),
         (["--seed", "4294967296"], "platoonopt build: error: seed: must be an integer in [0, 2147483647]"),
+        (["--seed", "x"], "platoonopt build: error: argument --seed: expected an integer in [0, 2147483647]"),
         (["--set", "duration_s=0"],
          "platoonopt build: error: duration_s: 0 is outside the allowed range (0, 43200]"),
         (["--set", "max_platoon_size=2.5"], "platoonopt build: error: max_platoon_size: expected an integer"),

@@ -31,7 +31,8 @@ def register(subparsers: Any) -> None:
         metavar="KEY=VALUE",
         help="override a parameter (repeatable), e.g. d1_m=1500 or threshold_s.J3=10",
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the demand and of SUMO (default 0)")
+    parser.add_argument("--seed", type=_seed, default=0,
+                        help="seed of the demand and of SUMO, in [0, 2^31 - 1] (default 0)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     parser.add_argument(
         "--emissions-output",
@@ -40,6 +41,16 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print the files and junction layouts as JSON")
     parser.set_defaults(func=run)
+
+
+def _seed(raw: str) -> int:
+    """``--seed``: a whole number; the range itself is checked by the build (one message for both)."""
+    try:
+        return int(raw)
+    except ValueError:
+        from platoonopt.build import MAX_SEED
+
+        raise argparse.ArgumentTypeError(f"expected an integer in [0, {MAX_SEED}], got {raw!r}") from None
 
 
 def layout_dict(built: BuiltScenario) -> dict[str, Any]:
