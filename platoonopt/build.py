@@ -128,9 +128,10 @@ def build(
         net_tmp = tmp / f"{stem}.net.xml"
         if isinstance(scenario.network, cr.Corridor):
             shutil.copyfile(nw.compile_network(cr.corridor_plain_xml(scenario.network, params.d2_m)), net_tmp)
+            net = nw.read_network(net_tmp, "network")
         else:
+            net = nw.read_network(scenario.network.path, f"{where}: network.net_file")
             shutil.copyfile(scenario.network.path, net_tmp)
-        net = nw.read_network(net_tmp)
         layouts: list[JunctionLayout] = []
         placements: list[nw.DetectorPlacement] = []
         for k, spec in enumerate(scenario.junctions):

@@ -112,11 +112,20 @@ def compile_network(plain: PlainNetwork) -> Path:
     return net
 
 
-def read_network(net_file: Path) -> Any:
-    """The network as a ``sumolib`` object, internal lanes included."""
+def read_network(net_file: Path, field: str = "net_file") -> Any:
+    """The network as a ``sumolib`` object, internal lanes included.
+
+    A file sumolib cannot read as a SUMO network is a :class:`ConfigError` naming ``field``.
+    """
+    import xml.sax
+
     import sumolib
 
-    return sumolib.net.readNet(str(net_file), withInternal=True)
+    try:
+        return sumolib.net.readNet(str(net_file), withInternal=True)
+    except (xml.sax.SAXException, KeyError, ValueError, TypeError, AttributeError, OSError) as exc:
+        detail = f"missing attribute {exc}" if isinstance(exc, KeyError) else str(exc).splitlines()[0]
+        raise ConfigError(field, f"{Path(net_file).name} is not a readable SUMO network ({detail})") from None
 
 
 def _link_length_m(net: Any, from_edge: Any, to_edge: Any) -> float:

@@ -35,7 +35,7 @@ MAX_LANES = 20
 MAX_LENGTH_M = 100_000.0
 MAX_SPEED_LIMIT_MPS = 60.0
 MAX_FLOW_VPH = dm.MAX_FLOW_VPH
-#: A scenario name becomes the stem of the SUMO file names.
+#: Scenario names become the stem of the SUMO file names, junction ids part of SUMO ids.
 _NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]*")
 
 
@@ -134,6 +134,14 @@ class _Table:
     def fail(self, name: str, message: str) -> None:
         raise ConfigError(self.field(name), message)
 
+    def identifier(self, name: str, default: Any = ...) -> str:
+        """A name that becomes part of file names or SUMO ids: see :data:`_NAME`."""
+        value = self.get(name, str, default)
+        if not _NAME.fullmatch(value):
+            self.fail(name, f"{value!r} must be letters, digits, '_', '-' or '.' (not first), "
+                            "no spaces or slashes")
+        return value
+
     def only(self, *allowed: str) -> None:
         for name in self.data:
             if name not in allowed:
@@ -211,10 +219,7 @@ class _Table:
 def _parse(data: dict[str, Any], path: Path) -> Scenario:
     top = _Table(data, path, "")
     top.only("name", "description", "params", "corridor", "network", "junctions", "demand", "flows")
-    name = top.get("name", str)
-    if not _NAME.fullmatch(name):
-        top.fail("name", f"{name!r} must be a file-name stem: letters, digits, '_', '-', '.' "
-                         "(not first), no spaces or slashes")
+    name = top.identifier("name")
     description = top.get("description", str, "")
     if top.has("corridor") == top.has("network"):
         top.fail("corridor", "give exactly one of [corridor] (generated) or [network] (net_file)")
@@ -282,7 +287,7 @@ def _parse_corridor(t: _Table) -> cr.Corridor:
         )
         junctions.append(
             cr.CorridorJunction(
-                junction_id=j.get("id", str, f"J{len(junctions) + 1}"),
+                junction_id=j.identifier("id", f"J{len(junctions) + 1}"),
                 node=j.get("node", int, len(junctions) + 2),
                 upstream_m=j.lengths("upstream_m"),
                 on_ramp_m=j.lengths("on_ramp_m"),
@@ -313,7 +318,7 @@ def _parse_junctions(top: _Table) -> tuple[nw.JunctionSpec, ...]:
         j.only("id", "main_edge", "ramp_edge", "merge_edge")
         specs.append(
             nw.JunctionSpec(
-                j.get("id", str, f"J{k + 1}"),
+                j.identifier("id", f"J{k + 1}"),
                 j.get("main_edge", str),
                 j.get("ramp_edge", str),
                 j.get("merge_edge", str),

@@ -153,9 +153,9 @@ def _write(tmp_path: Path, text: str) -> Path:
         ),
         (
             lambda t: t.replace('name = "t"', 'name = "../t"'),
-            r"^bad\.toml: name: '\.\./t' must be a file-name stem",
+            r"^bad\.toml: name: '\.\./t' must be letters, digits",
         ),
-        (lambda t: t.replace('name = "t"', 'name = ""'), r"^bad\.toml: name: '' must be a file-name stem"),
+        (lambda t: t.replace('name = "t"', 'name = ""'), r"^bad\.toml: name: '' must be letters, digits"),
         (lambda t: t.split("[demand]")[0], r"^bad\.toml: demand: missing"),
         (lambda t: t.replace("[corridor]", "[corridorr]"), r"^bad\.toml: corridorr: unknown key"),
         (lambda t: t.replace('name = "t"', ""), r"^bad\.toml: name: missing"),
@@ -336,6 +336,29 @@ def test_build_errors_leave_no_partial_output(tmp_path: Path) -> None:
     with pytest.raises(ConfigError, match="^out: .*file exists and is not a folder$"):
         build_scenario(load_scenario("single-junction"), tmp_path / "file")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["bad.toml", "custom.net.xml", "file"]
+
+
+@pytest.mark.parametrize(("content", "detail"), [("garbage", "syntax error"), ("<net></net>", "'version'")])
+def test_a_net_file_that_is_not_a_network_is_a_config_error(tmp_path: Path, content: str, detail: str):
+    (tmp_path / "broken.net.xml").write_text(content)
+    text = EXAMPLE.read_text().replace('"custom.net.xml"', '"broken.net.xml"')
+    (tmp_path / "s.toml").write_text(text)
+    message = rf"^s\.toml: network\.net_file: broken\.net\.xml is not a readable SUMO network \(.*{detail}"
+    with pytest.raises(ConfigError, match=message):
+        build_scenario(load_scenario(tmp_path / "s.toml"), tmp_path / "out")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["broken.net.xml", "s.toml"]
+
+
+def test_junction_ids_must_be_usable_in_sumo_ids(tmp_path: Path) -> None:
+    net = f'"{EXAMPLE.parent / "custom.net.xml"}"'
+    for bad in ("J/1", "", "J 1", ".J"):
+        text = EXAMPLE.read_text().replace('id = "J1"', f'id = "{bad}"').replace('"custom.net.xml"', net)
+        (tmp_path / "s.toml").write_text(text)
+        with pytest.raises(ConfigError, match=r"^s\.toml: junctions\[0\]\.id: .* must be letters, digits"):
+            load_scenario(tmp_path / "s.toml")
+    corridor = _write(tmp_path, VALID.replace('id = "J1"', 'id = "J 1"'))
+    with pytest.raises(ConfigError, match=r"^bad\.toml: corridor\.junctions\[0\]\.id: 'J 1' must be"):
+        load_scenario(corridor)
 
 
 def test_emission_class_names_are_matched_as_sumo_does(tmp_path: Path) -> None:
