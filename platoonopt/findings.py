@@ -367,7 +367,9 @@ def fig6(table: pd.DataFrame) -> list[Finding]:
 
 
 def _d1_over_d2(fig: str, label: str, data: pd.DataFrame, bg: float) -> Finding:
-    claim = f"[{label}] background 0.9: the extra fuel in D1 exceeds the saving in D2"
+    claim = (
+        f"[{label}] background 0.9 (here the largest, {bg:g}): the extra fuel in D1 exceeds the saving in D2"
+    )
     if not {"fuel_d1_g", "fuel_d2_g"} <= set(data.columns):
         return Finding(fig, claim, "zone fuel not reported", "n/a")
     part = data[data["background_ratio"] == bg]

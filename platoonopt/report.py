@@ -235,8 +235,9 @@ def write_report(
     ]
     if quick:
         notes.append(
-            "Quick mode: fewer thresholds (0, 10, 20 s on I-210), I-210 runs of 1200 s instead of 3 "
-            "hours, Fig. 5 on a 3x3 grid, Fig. 6 at 1000 s only with background 0, 0.1 and 0.5."
+            "Quick mode: fewer thresholds (0, 10, 20 s on I-210), single-junction runs of 600 s instead of "
+            "3600 s, I-210 runs of 1000 s instead of 3 hours, Fig. 5 on a 3x3 grid, Fig. 6 at 1000 s only "
+            "with background 0, 0.1 and 0.5."
         )
     text = render_report(
         title="Reproduction of the paper's evaluation",

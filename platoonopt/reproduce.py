@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
+import numpy as np
 import pandas as pd
 
 from platoonopt.errors import ConfigError
@@ -47,7 +48,7 @@ def experiments(quick: bool = False, seeds: int = 3) -> tuple[Experiment, ...]:
     if seeds < 3:
         raise ConfigError("seeds", f"the reproduction uses at least 3 seeds, got {seeds}")
     thr = T_QUICK if quick else T_FULL
-    i210_s = 1200.0 if quick else THREE_HOURS_S
+    i210_s = 1000.0 if quick else THREE_HOURS_S
     d2s = (500, 1000, 3000, 5000)
     ctl = {"controller": ("threshold",)}
     return (
@@ -56,7 +57,7 @@ def experiments(quick: bool = False, seeds: int = 3) -> tuple[Experiment, ...]:
             "Fig. 3: threshold at one junction for four cruising distances D2",
             "single-junction",
             ({**ctl, "d2_m": d2s, "threshold_s": T_FULL},),
-            {"duration_s": 900.0 if quick else 3600.0},
+            {"duration_s": 600.0 if quick else 3600.0},
             seeds,
             "Single junction (I-210 node-2 demand, CAV share 0.1, D1 = 1000 m); total fuel of all trucks "
             "against the threshold r, one panel per D2.",
@@ -204,7 +205,8 @@ def estimate_s(
         )
         rates = ok["wall_time_s"].to_numpy() / pilot_s
         cav = load_scenario(scenario).params.cav_ratio
-        share = cav + (ok["background_ratio"].to_numpy() if "background_ratio" in ok else 0.0)
+        bg = ok["background_ratio"].to_numpy(dtype=float) if "background_ratio" in ok else np.zeros(len(ok))
+        share = cav + bg
         slope = (
             (rates[-1] - rates[0]) / (share[-1] - share[0])
             if len(rates) > 1 and share[-1] > share[0]

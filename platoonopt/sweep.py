@@ -264,14 +264,15 @@ def run_id(
 
 
 def _scenario_ref(scenario: str | os.PathLike[str]) -> str:
-    """Shipped names stay names; anything that is a file becomes an absolute path."""
+    """Shipped names stay names; anything else is a scenario file, made an absolute path."""
+    from platoonopt.scenario import shipped_scenarios
+
     if not isinstance(scenario, str | os.PathLike):
         kind = type(scenario).__name__
         raise ConfigError("scenario", f"expected a shipped scenario name or a file path, got {kind}")
-    path = Path(scenario)
-    if isinstance(scenario, os.PathLike) or path.suffix or path.exists():
-        return str(path.resolve())
-    return str(scenario)
+    if (isinstance(scenario, str) and scenario in shipped_scenarios()) or not Path(scenario).exists():
+        return str(scenario)  # a missing file is reported by load_scenario in the user's spelling
+    return str(Path(scenario).resolve())
 
 
 def _scenario_fingerprint(scenario_ref: str) -> str:

@@ -149,7 +149,8 @@ def plot_heatmap(
     finite = np.isfinite(values)
     for (i, j), v in np.ndenumerate(values):
         if finite[i, j]:
-            ax.text(j, i, f"{v:.4g}", ha="center", va="center", fontsize=7, color="white")
+            text = f"{v:.0f}" if abs(v) >= 1000 else f"{v:.4g}"
+            ax.text(j, i, text, ha="center", va="center", fontsize=7, color="white")
     if mark_min and finite.any():
         i, j = np.unravel_index(np.nanargmin(values), values.shape)
         ax.add_patch(_rect(j, i))
