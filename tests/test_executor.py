@@ -282,3 +282,25 @@ def test_same_seed_gives_identical_results(tmp_path: Path) -> None:
     pd.testing.assert_frame_equal(a.vehicles, b.vehicles)
     pd.testing.assert_frame_equal(a.events, b.events)
     assert np.isfinite(a.summary["total_fuel_g"]) and a.summary["joins"] > 0
+
+
+def test_traci_and_libsumo_bindings_give_the_same_run(tmp_path: Path) -> None:
+    from platoonopt.sumo.executor import resolve_controller, simulate
+
+    trucks = [Vehicle("lead", "main", 0.0), Vehicle("fol", "ramp", 45.0), Vehicle("car", "main", 20.0, "bg")]
+    built = merge_scenario(tmp_path, PARAMS, trucks)
+    runs = [
+        simulate(
+            built,
+            PARAMS,
+            resolve_controller("threshold", None, PARAMS),
+            seed=0,
+            output_dir=tmp_path / name,
+            traci=(name == "traci"),
+        )
+        for name in ("libsumo", "traci")
+    ]
+    a, b = (r.summary for r in runs)
+    assert a["joins"] == 1 and a["platoons_formed"] == 1
+    for key in ("total_fuel_g", "fuel_d1_g", "fuel_d2_g", "platooned_km", "cacc_switches", "detections"):
+        assert a[key] == pytest.approx(b[key], rel=1e-9), key

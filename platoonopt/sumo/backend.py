@@ -39,7 +39,7 @@ class SumoConnection:
         self, module: ModuleType, *, gui: bool, error_types: tuple[type[BaseException], ...]
     ) -> None:
         self.module = module
-        self.gui = gui
+        self.gui = gui  # True for a TraCI connection (with or without a GUI)
         self.error_types = error_types
         self.vehicle = module.vehicle
         self.simulation = module.simulation
@@ -106,14 +106,19 @@ def _traci() -> tuple[ModuleType, tuple[type[BaseException], ...]]:
     return traci, (traci.exceptions.FatalTraCIError, traci.exceptions.TraCIException)
 
 
-def open_sumo(config_file: Path, extra_args: Sequence[str] = (), *, gui: bool = False) -> SumoConnection:
+def open_sumo(
+    config_file: Path, extra_args: Sequence[str] = (), *, gui: bool = False, traci: bool | None = None
+) -> SumoConnection:
     """Start SUMO on ``config_file`` (a ``.sumocfg``) with ``extra_args`` appended to its options.
 
-    ``gui=True`` runs ``sumo-gui`` through TraCI (slow; for watching a run). Failure to start, including
-    a bad configuration, raises :class:`SimulationError` with SUMO's message.
+    ``gui=True`` runs ``sumo-gui`` through TraCI (slow; for watching a run). ``traci=True`` without a
+    GUI runs the command-line ``sumo`` through TraCI (for checking that both bindings agree).
+    Failure to start, including a bad configuration, raises :class:`SimulationError` with SUMO's
+    message.
     """
-    module, errors = _traci() if gui else _libsumo()
-    if not gui and module.simulation.isLoaded():
+    use_traci = gui if traci is None else (traci or gui)
+    module, errors = _traci() if use_traci else _libsumo()
+    if not use_traci and module.simulation.isLoaded():
         raise SimulationError("a libsumo simulation is already running in this process (only one at a time)")
     binary = sumo_binary("sumo-gui" if gui else "sumo")
     cmd = [str(binary), "-c", str(config_file), *map(str, extra_args)]
@@ -125,4 +130,4 @@ def open_sumo(config_file: Path, extra_args: Sequence[str] = (), *, gui: bool = 
         with contextlib.suppress(*errors, RuntimeError, OSError):
             module.close()
         raise SimulationError(f"SUMO could not start {config_file}: {exc}") from exc
-    return SumoConnection(module, gui=gui, error_types=errors)
+    return SumoConnection(module, gui=use_traci, error_types=errors)

@@ -165,8 +165,13 @@ def simulate(
     output_dir: Path,
     progress: bool | ProgressFn = False,
     gui: bool = False,
+    traci: bool = False,
 ) -> RunResult:
-    """One SUMO run of ``built`` under ``controller``; SUMO's outputs go to ``output_dir``."""
+    """One SUMO run of ``built`` under ``controller``; SUMO's outputs go to ``output_dir``.
+
+    ``traci=True`` runs the command-line ``sumo`` through TraCI instead of libsumo (same results,
+    much slower; for checking the TraCI path that ``gui`` uses).
+    """
     output_dir.mkdir(parents=True, exist_ok=True)
     tripinfo = output_dir / "tripinfo.xml"
     warnings = output_dir / "sumo-messages.log"
@@ -191,7 +196,7 @@ def simulate(
     controller.reset(control_context(built, params, seed))
     wall0 = time.perf_counter()
     reporter = _progress_printer(getattr(controller, "name", "")) if progress is True else (progress or None)
-    conn = open_sumo(built.sumocfg_file, extra, gui=gui)
+    conn = open_sumo(built.sumocfg_file, extra, gui=gui, traci=traci)
     try:
         with conn.errors_as_simulation_error(f"running {built.sumocfg_file.name}"):
             step = conn.simulation.getDeltaT()
