@@ -46,10 +46,14 @@ def check_range(
         x = float(value)
     except (TypeError, ValueError):
         raise ConfigError(field, f"expected a number, got {value!r}") from None
-    if math.isnan(x) or (lo is not None and (x < lo or (lo_open and x == lo))) or (
-        hi is not None and (x > hi or (hi_open and x == hi))
+    if (
+        math.isnan(x)
+        or (lo is not None and (x < lo or (lo_open and x == lo)))
+        or (hi is not None and (x > hi or (hi_open and x == hi)))
     ):
-        raise ConfigError(field, f"{x:g} is outside the allowed range {describe_range(lo, hi, lo_open, hi_open)}")
+        raise ConfigError(
+            field, f"{x:g} is outside the allowed range {describe_range(lo, hi, lo_open, hi_open)}"
+        )
     return x
 
 

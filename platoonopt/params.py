@@ -103,8 +103,14 @@ class RunParams:
 
     def __post_init__(self) -> None:
         for name, bound in BOUNDS.items():
-            value = check_range(name, getattr(self, name), bound.lo, bound.hi, lo_open=bound.lo_open, hi_open=bound.hi_open)
-            object.__setattr__(self, name, int(value) if name == "max_platoon_size" else value)
+            value = check_range(
+                name, getattr(self, name), bound.lo, bound.hi, lo_open=bound.lo_open, hi_open=bound.hi_open
+            )
+            if name == "max_platoon_size":
+                if value != int(value):
+                    raise ConfigError(name, f"expected an integer, got {getattr(self, name)!r}")
+                value = int(value)
+            object.__setattr__(self, name, value)
         thresholds = {}
         b = BOUNDS["threshold_s"]
         for jid, value in dict(self.junction_thresholds_s).items():
@@ -113,14 +119,17 @@ class RunParams:
         if self.v_cap_mps <= self.v0_mps:
             raise ConfigError("v_cap_mps", f"must exceed v0_mps ({self.v0_mps:g}), got {self.v_cap_mps:g}")
         if self.v_min_mps > self.v0_mps:
-            raise ConfigError("v_min_mps", f"must not exceed v0_mps ({self.v0_mps:g}), got {self.v_min_mps:g}")
+            raise ConfigError(
+                "v_min_mps", f"must not exceed v0_mps ({self.v0_mps:g}), got {self.v_min_mps:g}"
+            )
         if self.r2_m > self.r1_m:
             raise ConfigError("r2_m", f"must not exceed r1_m ({self.r1_m:g}), got {self.r2_m:g}")
         ratio = self.control_period_s / self.step_length_s
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError(
                 "control_period_s",
-                f"must be a positive multiple of step_length_s ({self.step_length_s:g}), got {self.control_period_s:g}",
+                f"must be a positive multiple of step_length_s ({self.step_length_s:g}), "
+                f"got {self.control_period_s:g}",
             )
         for name in ("cav_emission_class", "background_emission_class"):
             value = getattr(self, name)
@@ -131,7 +140,9 @@ class RunParams:
         """The headway threshold r (s) in force at ``junction_id``."""
         return self.junction_thresholds_s.get(junction_id, self.threshold_s)
 
-    def with_overrides(self, overrides: Mapping[str, object], junction_ids: tuple[str, ...] | None = None) -> RunParams:
+    def with_overrides(
+        self, overrides: Mapping[str, object], junction_ids: tuple[str, ...] | None = None
+    ) -> RunParams:
         """A validated copy with ``overrides`` applied; values may be strings (from ``--set``).
 
         ``junction_ids``, when given, restricts ``threshold_s.<id>`` keys to those junctions.

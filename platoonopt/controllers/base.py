@@ -218,7 +218,9 @@ def make_controller(name: str, **params: object) -> Controller:
     try:
         factory = _REGISTRY[name]
     except KeyError:
-        raise ConfigError("controller", f"unknown controller {name!r}; known: {', '.join(sorted(_REGISTRY))}") from None
+        raise ConfigError(
+            "controller", f"unknown controller {name!r}; known: {', '.join(sorted(_REGISTRY))}"
+        ) from None
     return factory(**params)
 
 
