@@ -1,8 +1,10 @@
 """Sweep throughput with 1 and 2 local workers: the same small sweep, timed side by side.
 
-    python benchmarks/sweep_throughput.py [--runs N] [--duration-s S]
+    python benchmarks/sweep_throughput.py [--runs N] [--duration-s S] [--repeat K]
 
-Prints runs per minute for each and the ratio (goal: 2 workers >= 1.8x one). Each run is a real
+Prints runs per minute for each and the ratio (goal: 2 workers >= 1.8x one). The two settings
+alternate and the best time of each is kept, which damps the effect of other load on the machine;
+the ratio is only meaningful when two cores are free. Each run is a real
 single-junction simulation with the threshold policy in its own process; the two sweeps write into
 separate temporary folders, so nothing is reused between them.
 """
@@ -10,6 +12,7 @@ separate temporary folders, so nothing is reused between them.
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -40,14 +43,23 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=8, help="runs in the sweep (default 8)")
     parser.add_argument("--duration-s", type=float, default=300.0, help="simulated s per run (default 300)")
+    parser.add_argument(
+        "--repeat", type=int, default=2, help="alternating repetitions; best kept (default 2)"
+    )
     args = parser.parse_args()
+    ones, twos = [], []
     with tempfile.TemporaryDirectory() as tmp:
         # Warm the network cache so that neither timing pays for netconvert.
         timed_sweep(1, 1, 30.0, Path(tmp) / "warm")
-        one = timed_sweep(1, args.runs, args.duration_s, Path(tmp) / "w1")
-        two = timed_sweep(2, args.runs, args.duration_s, Path(tmp) / "w2")
+        for i in range(args.repeat):
+            ones.append(timed_sweep(1, args.runs, args.duration_s, Path(tmp) / f"w1-{i}"))
+            twos.append(timed_sweep(2, args.runs, args.duration_s, Path(tmp) / f"w2-{i}"))
+    one, two = min(ones), min(twos)
     rate1, rate2 = args.runs / one * 60, args.runs / two * 60
-    print(f"sweep of {args.runs} single-junction runs of {args.duration_s:g} s (threshold policy)")
+    print(
+        f"sweep of {args.runs} single-junction runs of {args.duration_s:g} s (threshold policy), "
+        f"best of {args.repeat}; load average now {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs"
+    )
     print(f"1 worker : {one:7.1f} s  {rate1:6.1f} runs/min")
     print(f"2 workers: {two:7.1f} s  {rate2:6.1f} runs/min")
     print(f"ratio 2/1: {rate2 / rate1:.2f}  (goal >= 1.8)")
