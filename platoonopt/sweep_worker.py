@@ -8,6 +8,7 @@ when the sweep that started it disappears (a killed sweep leaves no simulations 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import pickle
@@ -15,6 +16,7 @@ import sys
 import threading
 import time
 import traceback
+from typing import Any
 
 
 def _exit_when_orphaned(parent_pid: int, poll_s: float = 0.5) -> None:
@@ -22,6 +24,23 @@ def _exit_when_orphaned(parent_pid: int, poll_s: float = 0.5) -> None:
         time.sleep(poll_s)
         if os.getppid() != parent_pid:
             os._exit(3)
+
+
+def with_controller_stats(result: Any, controller: Any) -> Any:
+    """``result`` with the controller's scalar ``stats()`` (solver counters, latencies) in its summary.
+
+    The controller object lives in this process only, so its statistics travel back with the result,
+    prefixed ``controller_`` (``controller_latency_ms_p99``, ``controller_failures``, ...).
+    """
+    stats = getattr(controller, "stats", None)
+    if not callable(stats):
+        return result
+    extra = {
+        f"controller_{k}": v
+        for k, v in dict(stats()).items()
+        if v is None or isinstance(v, bool | int | float | str)
+    }
+    return dataclasses.replace(result, summary={**dict(result.summary), **extra})
 
 
 def main() -> int:
@@ -35,18 +54,17 @@ def main() -> int:
 
     spec = json.loads(sys.stdin.read())
     try:
-        from platoonopt.sumo.executor import run
+        from platoonopt.scenario import load_scenario
+        from platoonopt.sumo.executor import resolve_controller, run
 
-        result = run(
-            spec["scenario"],
-            spec["controller"],
-            seed=int(spec["seed"]),
-            overrides=spec["overrides"],
-            controller_params=spec["controller_params"] or None,
-            baseline=bool(spec["baseline"]),
-            progress=False,
+        scenario = load_scenario(spec["scenario"], spec["overrides"] or None)
+        controller = resolve_controller(
+            spec["controller"], spec["controller_params"] or None, scenario.params
         )
-        message = {"status": "ok", "result": result}
+        result = run(
+            scenario, controller, seed=int(spec["seed"]), baseline=bool(spec["baseline"]), progress=False
+        )
+        message = {"status": "ok", "result": with_controller_stats(result, controller)}
     except Exception as exc:  # a failed run is data for the sweep, not a crash
         message = {
             "status": "failed",
