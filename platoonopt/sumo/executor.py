@@ -3,9 +3,12 @@
 :func:`run` is the one entry point every controller, the CLI and the sweeps use. It builds the
 scenario's SUMO files (into a temporary folder unless ``work_dir`` is given), starts libsumo on the
 built ``.sumocfg`` with ``--seed`` -- the same files plain ``sumo -c`` runs -- and drives the loop of
-:mod:`platoonopt.sumo.loop`. With ``baseline=True`` the uncoordinated twin (controller ``none``,
-same files, same seed) runs too, in sequence, and the result carries ΔF1/ΔF2 per junction and
-overall::
+:mod:`platoonopt.sumo.loop`. To the configuration it adds only things that do not change the
+traffic: induction loops on the zone boundaries (:mod:`platoonopt.sumo.boundaries`), SUMO's tripinfo
+output (distance and travel time per vehicle) and its warning log (emergency braking), all written
+next to the run, never into the build folder. With ``baseline=True`` the uncoordinated twin
+(controller ``none``, same files, same seed) runs too, in sequence, and the result carries ΔF1/ΔF2
+per junction and overall::
 
     ΔF1 = F_D1(controller) − F_D1(none),  ΔF2 = F_D2(controller) − F_D2(none)
 

@@ -159,6 +159,8 @@ def junctions_frame(loop: ClosedLoop, platoons: pd.DataFrame) -> pd.DataFrame:
                 "fuel_d2_g": float(ledger.junction_effective_g(CRUISE)[j]),
                 "fuel_d1_raw_g": float(ledger.junction_raw_g(COORDINATION)[j]),
                 "fuel_d2_raw_g": float(ledger.junction_raw_g(CRUISE)[j]),
+                "delta_f1_g": math.nan,  # filled in against a baseline run
+                "delta_f2_g": math.nan,
             }
         )
     df = pd.DataFrame(rows)
