@@ -19,7 +19,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TextIO
 
-import numpy as np
 import pandas as pd
 
 from platoonopt.errors import ConfigError
@@ -159,13 +158,15 @@ def estimate_s(
     workers: int,
     *,
     stream: TextIO | None = None,
-    pilot_s: float = 600.0,
+    pilot_s: float = 1200.0,
 ) -> float:
     """Expected wall time (s) of the runs not yet saved under ``out``, from timed pilot runs.
 
-    One pilot per scenario (CAVs only, ``pilot_s`` simulated) and one with the largest background
-    share planned give a cost model wall = startup + duration·(a + b·(cav + background share));
-    the total is summed over the missing runs and divided by ``workers``.
+    Per scenario, pilots of ``pilot_s`` and 2·``pilot_s`` simulated seconds (CAVs only) give the
+    steady cost per simulated second and the fixed cost of a run (start-up, network filling); a
+    third pilot at the largest planned background share gives how the cost grows with the number
+    of vehicles (linear in CAV plus background share). The sum over the missing runs is divided by
+    ``workers``. The pilots are saved under ``out/pilot`` and reused.
     """
     from platoonopt.scenario import load_scenario
     from platoonopt.sweep import sweep
@@ -173,60 +174,47 @@ def estimate_s(
 
     missing = []
     for key, runs in specs.items():
-        saved = (
-            SweepStore(out / "sweeps" / key).load_records()
-            if (out / "sweeps" / key / "runs").is_dir()
-            else {}
-        )
+        folder = out / "sweeps" / key
+        saved = SweepStore(folder).load_records() if (folder / "runs").is_dir() else {}
         missing += [s for s in runs if s.run_id not in saved]
     if not missing:
         return 0.0
-    models: dict[str, tuple[float, float, float]] = {}
+    params = {s.run_id: _resolved(s) for s in missing}
+    models: dict[str, tuple[float, float, float, float]] = {}
     for scenario in sorted({s.scenario for s in missing}):
-        bg_max = max(
-            float(dict(s.point).get("background_ratio", 0.0)) for s in missing if s.scenario == scenario
-        )
-        grid = {"background_ratio": (0.0, bg_max)} if bg_max > 0 else None
-        table = sweep(
-            scenario,
-            grid,
-            seeds=1,
-            controller="threshold",
-            overrides={"duration_s": pilot_s},
-            workers=1,
-            out=out / "pilot" / Path(scenario).stem,
-        )
-        ok = table[table["status"] == "ok"]
-        if ok.empty:
-            raise ConfigError("pilot", f"the pilot run of {scenario} failed: {table['error'].iloc[0]}")
-        records = {r["run_id"]: r for r in _records(out / "pilot" / Path(scenario).stem)}
-        startup = min(
-            records[r]["process_wall_time_s"] - records[r]["summary"]["wall_time_s"] for r in ok["run_id"]
-        )
-        rates = ok["wall_time_s"].to_numpy() / pilot_s
-        cav = load_scenario(scenario).params.cav_ratio
-        bg = ok["background_ratio"].to_numpy(dtype=float) if "background_ratio" in ok else np.zeros(len(ok))
-        share = cav + bg
-        slope = (
-            (rates[-1] - rates[0]) / (share[-1] - share[0])
-            if len(rates) > 1 and share[-1] > share[0]
-            else 0.0
-        )
-        base = rates[0] - slope * share[0]
-        models[scenario] = (max(startup, 0.0), base, slope)
-    total = 0.0
-    for s in missing:
-        startup, base, slope = models[s.scenario]
-        params = _resolved(s)
-        total += startup + params.duration_s * max(
-            base + slope * (params.cav_ratio + params.background_ratio), 0.0
-        )
-    if stream is not None:
-        for scenario, (startup, base, slope) in models.items():
+        share0 = load_scenario(scenario).params.cav_ratio
+        shares = [
+            params[s.run_id].cav_ratio + params[s.run_id].background_ratio
+            for s in missing
+            if s.scenario == scenario
+        ]
+        grids: list[dict[str, Any]] = [{"duration_s": (pilot_s, 2 * pilot_s)}]
+        if max(shares) > share0 + 1e-9:
+            grids.append({"duration_s": (pilot_s,), "background_ratio": (max(shares) - share0,)})
+        folder = out / "pilot" / Path(scenario).stem
+        table = sweep(scenario, grids, controller="threshold", workers=min(workers, 2), out=folder)
+        if (table["status"] != "ok").any():
+            raise ConfigError("pilot", f"a pilot run of {scenario} failed: {table['error'].dropna().iloc[0]}")
+        wall = {r["run_id"]: r["process_wall_time_s"] for r in _records(folder)}
+        t1, t2 = (wall[rid] for rid in table["run_id"][:2])
+        rate = max((t2 - t1) / pilot_s, 1e-6)
+        fixed = max(t1 - rate * pilot_s, 0.0)
+        growth = 0.0
+        if len(table) > 2:
+            growth = (wall[table["run_id"].iloc[2]] / t1 - 1.0) / (max(shares) - share0)
+        models[scenario] = (fixed, rate, share0, growth)
+        if stream is not None:
             stream.write(
-                f"reproduce: pilot {scenario}: {startup:.1f} s start-up, "
-                f"{(base + slope * 0.1) * 1000:.2f} ms wall per simulated s at CAV share 0.1\n"
+                f"reproduce: pilot {scenario}: {fixed:.1f} s fixed per run, {rate * 1000:.2f} ms wall per "
+                f"simulated s at share {share0:g}, +{growth * 100:.0f}% per unit of added vehicle share\n"
             )
+    total = 0.0
+    for spec in missing:
+        fixed, rate, share0, growth = models[spec.scenario]
+        p = params[spec.run_id]
+        total += (fixed + rate * p.duration_s) * max(
+            1.0 + growth * (p.cav_ratio + p.background_ratio - share0), 0.1
+        )
     return total / max(workers, 1)
 
 
