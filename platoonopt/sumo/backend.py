@@ -62,8 +62,12 @@ class SumoConnection:
         self.lane_position_m: Callable[[str], float] = fast("getLanePosition")
         self.road_id: Callable[[str], str] = fast("getRoadID")
         self.distance_m: Callable[[str], float] = fast("getDistance")
-        self.edge_vehicle_ids: Callable[[str], tuple[str, ...]] = (
-            raw.edge_getLastStepVehicleIDs if raw is not None else module.edge.getLastStepVehicleIDs
+        self.loop_vehicle_data: Callable[[str], tuple[tuple, ...]] = (
+            raw.inductionloop_getVehicleData if raw is not None else module.inductionloop.getVehicleData
+        )
+        # libsumo's simulationStep also runs TraCI step listeners, which this package never registers
+        self._step: Callable[[], Any] = (
+            (lambda: raw.simulation_step(0.0)) if raw is not None else module.simulationStep
         )
 
     @property
@@ -72,7 +76,7 @@ class SumoConnection:
 
     def step(self) -> None:
         """Advance one SUMO step."""
-        self.module.simulationStep()
+        self._step()
 
     def close(self) -> None:
         """End the simulation; safe to call twice and after a failed step."""

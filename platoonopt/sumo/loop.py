@@ -192,7 +192,7 @@ class ClosedLoop:
             self._exited.append(v)
 
     def _read_loops(self, t: float) -> None:
-        get_data = self.conn.inductionloop.getVehicleData
+        get_data = self.conn.loop_vehicle_data
         ledger = self.ledger
         since = t - self.dt_s - 1e-9
         for loop_id, roles, passage in self._loops:
