@@ -186,8 +186,9 @@ def fig4a(table: pd.DataFrame) -> list[Finding]:
             Finding(
                 fig,
                 "total fuel is significantly less than without platooning",
-                f"at threshold {top[THR].max():g} s fuel is {saving.mean():.2f}% below no platooning "
-                f"(seed-paired, range {saving.min():.2f}% to {saving.max():.2f}%, {len(pairs)} pairs)",
+                f"at threshold {top[THR].max():g} s fuel is {abs(saving.mean()):.2f}% "
+                f"{'below' if saving.mean() >= 0 else 'above'} no platooning (seed-paired saving from "
+                f"{saving.min():+.2f}% to {saving.max():+.2f}%, {len(pairs)} pairs)",
                 "yes" if (saving > 0).all() else "partly" if (saving > 0).any() else "no",
             )
         )

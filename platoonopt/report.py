@@ -20,6 +20,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+#: The paper's experiments, in the order the report lists them.
+ALL_EXPERIMENTS: tuple[str, ...] = ("fig3", "fig4a", "fig4b", "fig5", "fig6")
+
 #: |ρ| at and above which a rank correlation counts as a trend.
 TREND_RHO = 0.5
 
@@ -221,6 +224,7 @@ def write_report(
     failed = sum(int((t["status"] != "ok").sum()) for t in tables.values())
     meta = [
         ("Paper", "Coordinated platooning at highway junctions (evaluation sections, Figs. 3-6)"),
+        ("Experiments", ", ".join(e.key for e in exps) + f" (of {', '.join(ALL_EXPERIMENTS)})"),
         ("Runs", f"{runs} simulations ({failed} failed), {exps[0].seeds if exps else 0} seeds per point"),
         ("Wall time", f"{format_duration(wall_s)} on {workers} workers (runs already saved are reused)"),
         ("Software", f"platoonopt {__version__}, SUMO via libsumo"),
