@@ -25,12 +25,6 @@ from typing import Any
 from platoonopt.errors import SimulationError
 from platoonopt.sumo.binaries import sumo_binary, sumo_home
 
-#: Speed mode of a vehicle under a speed command: SUMO's default 31 plus bit 64, "disregard the lane
-#: speed limit", so a catching-up truck may exceed lane limit × speedFactor (vType maxSpeed still caps).
-SPEED_MODE_COMMANDED = 95
-#: SUMO's default speed mode (all safety checks, lane speed limit respected).
-SPEED_MODE_DEFAULT = 31
-
 
 class SumoConnection:
     """An open SUMO simulation (libsumo in-process, or TraCI to ``sumo-gui``)."""

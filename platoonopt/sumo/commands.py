@@ -1,12 +1,17 @@
 """Controller commands turned into SUMO calls: the only place that changes a vehicle's driving.
 
-``SetSpeed`` sets speed mode 95 (SUMO's default 31 plus bit 64, "disregard the lane speed limit",
-so a catching-up truck may exceed lane limit × speedFactor; its vType ``maxSpeed`` = V̂f still caps
-it) and ``setSpeed(min(speed, v_cap_mps))``. A speed command to a platoon member already switched to
-the CACC follower type is ignored: the CACC model drives it. ``ReleaseSpeed`` sets ``setSpeed(-1)``
-and mode 31. ``JoinPlatoon`` / ``LeavePlatoon`` go to the
-:class:`~platoonopt.sumo.platoons.PlatoonManager`. Commands for vehicles no longer in the network
-are dropped.
+``SetSpeed(v, u)`` makes ``min(u, v_cap_mps)`` the vehicle's own maximum speed
+(``vehicle.setMaxSpeed``) and its speed factor 1, so its desired speed is the command even above
+V0 = lane limit × the truck's speed factor (the lane limits are above V̂f in every scenario; its
+vType ``maxSpeed`` = V̂f caps it anyway). SUMO's car-following model then drives it there at the
+vType's ``accel`` / ``decel``, exactly as ``setSpeed`` with speed mode 31 + 64 would, but keeps every
+safety of normal driving: ``setSpeed`` under a speed mode that regards the maximum deceleration
+(bit 2, part of the default 31) cannot brake harder than ``decel`` even when a collision is near,
+and commanded trucks behind a merge did collide that way; without bit 2 it brakes without any
+limit. ``ReleaseSpeed`` restores the vehicle's own maximum speed and speed factor. A speed command
+to a platoon member already switched to the CACC follower type is ignored: the CACC model drives
+it. ``JoinPlatoon`` / ``LeavePlatoon`` go to the :class:`~platoonopt.sumo.platoons.PlatoonManager`.
+Commands for vehicles no longer in the network are dropped.
 """
 
 from __future__ import annotations
@@ -15,9 +20,12 @@ from collections.abc import Mapping, Sequence
 
 from platoonopt.controllers.base import Command, JoinPlatoon, LeavePlatoon, ReleaseSpeed, SetSpeed
 from platoonopt.errors import ConfigError
-from platoonopt.sumo.backend import SPEED_MODE_COMMANDED, SPEED_MODE_DEFAULT, SumoConnection
+from platoonopt.sumo.backend import SumoConnection
 from platoonopt.sumo.events import EventLog
 from platoonopt.sumo.platoons import PlatoonManager, Role
+
+#: Lowest maximum speed set for a command of 0 (SUMO needs a positive maximum speed).
+MIN_COMMAND_MPS = 0.01
 
 
 class CommandApplier:
@@ -29,6 +37,7 @@ class CommandApplier:
         self.v_cap_mps = v_cap_mps
         self.platoons: PlatoonManager | None = None
         self.commanded: dict[str, float] = {}
+        self._own: dict[str, tuple[float, float]] = {}  # vehicle -> (max speed, speed factor) before
 
     def apply(self, t: float, commands: Sequence[Command], alive: Mapping[str, object], source: str) -> None:
         """Apply ``commands`` at time ``t``; ``alive`` holds the controlled vehicles in the network."""
@@ -40,14 +49,18 @@ class CommandApplier:
                 v = cmd.vehicle_id
                 if v not in alive or platoons.role(v) is Role.FOLLOWER:
                     continue
-                speed = min(max(float(cmd.speed_mps), 0.0), self.v_cap_mps)
+                speed = min(max(float(cmd.speed_mps), MIN_COMMAND_MPS), self.v_cap_mps)
                 previous = self.commanded.get(v)
                 if previous is None:
-                    vehicle.setSpeedMode(v, SPEED_MODE_COMMANDED)
+                    self._own[v] = (vehicle.getMaxSpeed(v), vehicle.getSpeedFactor(v))
+                    # the first setMaxSpeed gives the vehicle its own vType copy, which re-draws
+                    # its speed factor from the type: set the factor after it
+                    vehicle.setMaxSpeed(v, speed)
+                    vehicle.setSpeedFactor(v, 1.0)
                     self.events.add(t, "speed_command", v, value=speed)
-                if previous is None or abs(previous - speed) > 1e-9:
-                    vehicle.setSpeed(v, speed)
-                    self.commanded[v] = speed
+                elif abs(previous - speed) > 1e-9:
+                    vehicle.setMaxSpeed(v, speed)
+                self.commanded[v] = speed
             elif isinstance(cmd, ReleaseSpeed):
                 if cmd.vehicle_id in alive:
                     self.release(t, cmd.vehicle_id)
@@ -63,10 +76,12 @@ class CommandApplier:
         """Hand ``v``'s speed back to SUMO (no-op when it is not under a speed command)."""
         if self.commanded.pop(v, None) is None:
             return
-        self.conn.vehicle.setSpeed(v, -1)
-        self.conn.vehicle.setSpeedMode(v, SPEED_MODE_DEFAULT)
+        max_speed, factor = self._own.pop(v)
+        self.conn.vehicle.setMaxSpeed(v, max_speed)
+        self.conn.vehicle.setSpeedFactor(v, factor)
         self.events.add(t, "speed_release", v)
 
     def forget(self, v: str) -> None:
         """``v`` left the network."""
         self.commanded.pop(v, None)
+        self._own.pop(v, None)

@@ -5,8 +5,8 @@ before it (its *predecessor*). A controller's ``JoinPlatoon(f, leader)`` puts ``
 ``leader`` (starting a platoon if ``leader`` is alone). Each step, for every follower:
 
 * ``JOINING`` -> ``FOLLOWER`` when SUMO's leader of ``f`` (``vehicle.getLeader``) is its predecessor
-  and the gap is at most ``r1_m``: ``f`` is switched to the CACC follower vType, any speed command
-  on it is released, and its desired speed is raised to V̂f (``setSpeedFactor(v_cap / lane limit)``),
+  and the gap is at most ``r1_m``: any speed command on ``f`` is released, ``f`` is switched to the CACC
+  follower vType, and its desired speed is raised to V̂f (``setSpeedFactor(v_cap / lane limit)``),
   so that SUMO's CACC model closes the gap (the paper's catch-up stage within r1) and then keeps its
   time gap behind the predecessor. A vType switch alone would keep the truck's desired speed V0, and
   a follower at V0 behind a leader at V0 never closes in.
