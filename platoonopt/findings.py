@@ -131,7 +131,8 @@ def _fig3_vs_analytic(fig: str, data: pd.DataFrame, means: pd.DataFrame, params:
         fig,
         "the trends are consistent with eq. ΔTC (ΔF1 dominates for small D2, ΔF2 for large D2)",
         f"analytic N·E[ΔTC](r) against simulated change vs threshold 0 over all (D2, r): Spearman ρ = "
-        f"{rho:+.2f}, same sign in {int(signs.sum())} of {len(both)} cells",
+        f"{rho:+.2f}, same sign in {int(signs.sum())} of {len(both)} cells (counted consistent when ρ >= 0.5 "
+        "and at least 75% of the cells have the same sign)",
         "yes" if direction(rho) == "increases" and signs.mean() >= 0.75 else "no",
     )
     step = float(np.min(np.diff(grid))) if len(grid) > 1 else math.inf
