@@ -226,7 +226,11 @@ def write_report(
         ("Paper", "Coordinated platooning at highway junctions (evaluation sections, Figs. 3-6)"),
         ("Experiments", ", ".join(e.key for e in exps) + f" (of {', '.join(ALL_EXPERIMENTS)})"),
         ("Runs", f"{runs} simulations ({failed} failed), {exps[0].seeds if exps else 0} seeds per point"),
-        ("Wall time", f"{format_duration(wall_s)} on {workers} workers (runs already saved are reused)"),
+        (
+            "Wall time",
+            f"{format_duration(wall_s)} on {workers} workers for this invocation (saved runs are reused); "
+            f"the runs' own simulation wall times add up to {format_duration(_sim_wall_s(tables))}",
+        ),
         ("Software", f"platoonopt {__version__}, SUMO via libsumo"),
     ]
     notes = [
@@ -264,3 +268,11 @@ def format_duration(seconds: float) -> str:
         return "unknown"
     minutes = int(round(seconds / 60))
     return f"{minutes // 60} h {minutes % 60:02d} min" if minutes >= 60 else f"{max(minutes, 1)} min"
+
+
+def _sim_wall_s(tables: Mapping[str, pd.DataFrame]) -> float:
+    total = 0.0
+    for table in tables.values():
+        if "wall_time_s" in table.columns:
+            total += float(pd.to_numeric(table["wall_time_s"], errors="coerce").fillna(0.0).sum())
+    return total
