@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
@@ -20,9 +21,16 @@ from pathlib import Path
 from platoonopt.sweep import sweep
 
 
-def timed_sweep(workers: int, runs: int, duration_s: float, out: Path) -> float:
-    """Wall time (s) of a sweep of ``runs`` thresholds x 1 seed on ``workers`` processes."""
+def _children_cpu_s() -> float:
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def timed_sweep(workers: int, runs: int, duration_s: float, out: Path) -> tuple[float, float]:
+    """Wall time (s) of a sweep of ``runs`` thresholds x 1 seed on ``workers`` processes, and the CPU
+    time (s) its worker processes used."""
     thresholds = [round(2.5 * i, 2) for i in range(runs)]
+    cpu0 = _children_cpu_s()
     start = time.perf_counter()
     table = sweep(
         "single-junction",
@@ -33,10 +41,11 @@ def timed_sweep(workers: int, runs: int, duration_s: float, out: Path) -> float:
         out=out,
     )
     wall = time.perf_counter() - start
+    cpu = _children_cpu_s() - cpu0
     failed = int((table["status"] != "ok").sum())
     if failed:
         raise SystemExit(f"{failed} runs failed: {table['error'].dropna().iloc[0]}")
-    return wall
+    return wall, cpu
 
 
 def main() -> None:
@@ -54,15 +63,15 @@ def main() -> None:
         for i in range(args.repeat):
             ones.append(timed_sweep(1, args.runs, args.duration_s, Path(tmp) / f"w1-{i}"))
             twos.append(timed_sweep(2, args.runs, args.duration_s, Path(tmp) / f"w2-{i}"))
-    one, two = min(ones), min(twos)
+    (one, cpu1), (two, cpu2) = min(ones), min(twos)
     rate1, rate2 = args.runs / one * 60, args.runs / two * 60
     print(
         f"sweep of {args.runs} single-junction runs of {args.duration_s:g} s (threshold policy), "
         f"best of {args.repeat}; load average now {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs"
     )
-    print(f"1 worker : {one:7.1f} s  {rate1:6.1f} runs/min")
-    print(f"2 workers: {two:7.1f} s  {rate2:6.1f} runs/min")
-    print(f"ratio 2/1: {rate2 / rate1:.2f}  (goal >= 1.8)")
+    print(f"1 worker : {one:7.1f} s  {rate1:6.1f} runs/min  workers busy on {cpu1 / one:.2f} CPUs on average")
+    print(f"2 workers: {two:7.1f} s  {rate2:6.1f} runs/min  workers busy on {cpu2 / two:.2f} CPUs on average")
+    print(f"ratio 2/1: {rate2 / rate1:.2f}  (goal >= 1.8; meaningful when 2 CPUs are free)")
 
 
 if __name__ == "__main__":
