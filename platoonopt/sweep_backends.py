@@ -10,8 +10,10 @@ may start programs). Results come back as pickles over a pipe, so workers need n
 from __future__ import annotations
 
 import concurrent.futures
+import contextlib
 import os
 import pickle
+import signal
 import subprocess
 import sys
 import tempfile
@@ -100,9 +102,21 @@ def _execute_local(specs: Sequence[Any], workers: int) -> Iterator[tuple[Any, Ou
     finally:
         for future in futures:
             future.cancel()
-        for proc in list(live):  # only non-empty when the sweep stops early
-            proc.kill()
+        _stop(list(live))  # only non-empty when the sweep stops early
         pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _stop(procs: Sequence[subprocess.Popen], grace_s: float = 5.0) -> None:
+    """Ask worker processes to stop (they close SUMO and clean up), then kill the ones that do not."""
+    for proc in procs:
+        with contextlib.suppress(ProcessLookupError):
+            proc.send_signal(signal.SIGTERM)
+    deadline = time.monotonic() + grace_s
+    for proc in procs:
+        try:
+            proc.wait(timeout=max(deadline - time.monotonic(), 0.01))
+        except subprocess.TimeoutExpired:
+            proc.kill()
 
 
 def _execute_dask(specs: Sequence[Any], dask: Any) -> Iterator[tuple[Any, Outcome]]:

@@ -3,15 +3,18 @@
 It reads a :class:`~platoonopt.sweep.RunSpec` as JSON on stdin, runs the executor and writes a
 pickled ``{"status", "result" | "error", ...}`` to the stdout it was started with. SUMO's own
 console output is sent to stderr, so it cannot corrupt that payload. The process exits on its own
-when the sweep that started it disappears (a killed sweep leaves no simulations running).
+when the sweep that started it disappears (a killed sweep leaves no simulations running), and on
+SIGINT or SIGTERM it stops the simulation the same way.
 """
 
 from __future__ import annotations
 
+import _thread
 import dataclasses
 import json
 import os
 import pickle
+import signal
 import sys
 import threading
 import time
@@ -19,11 +22,14 @@ import traceback
 from typing import Any
 
 
-def _exit_when_orphaned(parent_pid: int, poll_s: float = 0.5) -> None:
-    while True:
+def _exit_when_orphaned(parent_pid: int, poll_s: float = 0.5, grace_s: float = 5.0) -> None:
+    """Stop the simulation when the sweep process is gone: interrupt the main thread, so that the
+    executor closes SUMO and removes its temporary files, and exit hard if that takes too long."""
+    while os.getppid() == parent_pid:
         time.sleep(poll_s)
-        if os.getppid() != parent_pid:
-            os._exit(3)
+    _thread.interrupt_main()
+    time.sleep(grace_s)
+    os._exit(3)
 
 
 def with_controller_stats(result: Any, controller: Any) -> Any:
@@ -51,6 +57,7 @@ def main() -> int:
     if os.getppid() != parent_pid:
         return 3
     threading.Thread(target=_exit_when_orphaned, args=(parent_pid,), daemon=True).start()
+    signal.signal(signal.SIGTERM, signal.default_int_handler)  # SIGTERM unwinds like Ctrl-C
 
     spec = json.loads(sys.stdin.read())
     try:

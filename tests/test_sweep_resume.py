@@ -52,9 +52,13 @@ def _workers_of(pid: int) -> list[int]:
 
 def test_killed_sweep_resumes_without_duplicates_or_partial_files(tmp_path):
     out = tmp_path / "out"
+    scratch = tmp_path / "scratch"  # the sweep's and its workers' temporary files go here
+    scratch.mkdir()
+    env = {**os.environ, "TMPDIR": str(scratch)}
     proc = subprocess.Popen(
         [sys.executable, "-m", "platoonopt", *ARGS],
         cwd=tmp_path,
+        env=env,
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
         start_new_session=True,
@@ -79,8 +83,9 @@ def test_killed_sweep_resumes_without_duplicates_or_partial_files(tmp_path):
         time.sleep(0.1)
     assert _finished(out / "runs") == sorted(before)  # nothing arrived after the kill
 
+    assert list(scratch.iterdir()) == []  # the stopped simulations removed their temporary files
     again = subprocess.run(
-        [sys.executable, "-m", "platoonopt", *ARGS], cwd=tmp_path, capture_output=True, text=True
+        [sys.executable, "-m", "platoonopt", *ARGS], cwd=tmp_path, env=env, capture_output=True, text=True
     )
     assert again.returncode == 0, again.stderr
     assert f"sweep: {len(before)} of 8 runs already saved" in again.stderr
@@ -93,5 +98,6 @@ def test_killed_sweep_resumes_without_duplicates_or_partial_files(tmp_path):
     leftovers = [p for p in out.rglob("*") if p.name.startswith(".") or ".tmp" in p.name]
     assert leftovers == []
     assert sorted(p.name for p in out.iterdir()) == ["results.csv", "results.parquet", "runs"]
+    assert list(scratch.iterdir()) == []
     csv = pd.read_csv(out / "results.csv")
     assert list(csv["run_id"]) == list(table["run_id"])
