@@ -73,7 +73,8 @@ class RunParams:
         background_ratio: share of every O-D flow that is uncontrolled passenger cars.
         threshold_s: headway threshold r at every junction without its own entry.
         junction_thresholds_s: per-junction thresholds, junction id -> seconds.
-        platoon_gap_s: arrival-time spacing a follower keeps behind the vehicle it joins at the junction.
+        platoon_gap_s: arrival-time spacing a follower keeps behind the vehicle it joins at the junction
+            (2.5 s: a 16.5 m truck at V0 needs 1.2 s to clear the merge point, plus a CACC gap).
         max_platoon_size: largest platoon (leader included) a controller may form.
         cav_emission_class: HBEFA3 class of controlled trucks.
         background_emission_class: HBEFA3 class of background cars.
@@ -96,7 +97,7 @@ class RunParams:
     background_ratio: float = 0.0
     threshold_s: float = 10.0
     junction_thresholds_s: Mapping[str, float] = field(default_factory=dict)
-    platoon_gap_s: float = 1.0
+    platoon_gap_s: float = 2.5
     max_platoon_size: int = 10
     cav_emission_class: str = "HBEFA3/HDV_D_EU6"
     background_emission_class: str = "HBEFA3/PC_G_EU4"

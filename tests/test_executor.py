@@ -29,7 +29,7 @@ from platoonopt.scenario import build_scenario, load_scenario
 from platoonopt.sumo.binaries import sumo_binary, sumo_env
 from platoonopt.sumo.executor import execute, run
 
-PARAMS = RunParams(duration_s=400.0, d2_m=1000.0, step_length_s=0.5, control_period_s=0.5)
+PARAMS = RunParams(duration_s=400.0, d2_m=1000.0, step_length_s=0.5, control_period_s=0.5, platoon_gap_s=1.0)
 V0 = PARAMS.v0_mps
 
 

@@ -37,6 +37,7 @@ def context(d2_m: float = 1000.0) -> ControlContext:
         step_length_s=STEP,
         control_period_s=PERIOD,
         fuel_model=FuelModel.from_sumo("HBEFA3/HDV_D_EU6"),
+        platoon_gap_s=1.0,
     )
 
 
@@ -128,12 +129,12 @@ def test_registered_by_name() -> None:
 
 
 def test_follower_catches_up_and_meets_at_the_junction() -> None:
-    ctrl, plant = run([Truck("a", "main", 1.0), Truck("b", "ramp", 7.0)])
+    ctrl, plant = run([Truck("a", "main", 1.0), Truck("b", "ramp", 7.0)], platoon_gap_s=1.0)
     a, b = plant.trucks
     assert joins(plant) == [("b", "a")]
     assert b.max_speed_mps <= V_CAP + 1e-9
     assert b.max_speed_mps > V0 + 0.5  # it really sped up
-    assert b.passed_s - a.passed_s == pytest.approx(1.0, abs=0.6)
+    assert b.passed_s - a.passed_s == pytest.approx(ctrl.platoon_gap_s, abs=0.6)
     assert a.max_speed_mps <= V0 + 1e-9  # the leader was not hastened
     stats = ctrl.stats()
     assert stats["solves"] > 0 and stats["failures"] == 0 and stats["fallbacks"] == 0
@@ -149,7 +150,7 @@ def test_leader_waits_when_the_cruise_saving_is_large() -> None:
         c.speed_mps for _, cmds in plant.log for c in cmds if isinstance(c, SetSpeed) and c.vehicle_id == "a"
     ]
     assert slowed and min(slowed) < V0 - 0.5
-    assert b.passed_s - a.passed_s == pytest.approx(1.0, abs=0.6)
+    assert b.passed_s - a.passed_s == pytest.approx(ctrl.platoon_gap_s, abs=0.6)
 
 
 def test_no_platoon_when_too_far_apart() -> None:

@@ -36,7 +36,7 @@ def context(thresholds=(("J1", 10.0),), control_period_s=1.0) -> ControlContext:
     return ControlContext(
         junctions=tuple(JunctionInfo(j, D1, D2, r) for j, r in thresholds),
         v0_mps=V0, v_cap_mps=CAP, accel_mps2=0.5, decel_mps2=1.0, eta=0.1,
-        step_length_s=0.5, control_period_s=control_period_s,
+        step_length_s=0.5, control_period_s=control_period_s, platoon_gap_s=1.0,
     )
 
 

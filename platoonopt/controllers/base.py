@@ -52,7 +52,7 @@ class ControlContext:
     v_min_mps: float = 0.0
     r1_m: float = 150.0
     r2_m: float = 20.0
-    platoon_gap_s: float = 1.0
+    platoon_gap_s: float = 2.5
     max_platoon_size: int = 10
 
     def junction(self, junction_id: str) -> JunctionInfo:
