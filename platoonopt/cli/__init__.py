@@ -36,13 +36,7 @@ def build_parser() -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineErrorParser)
     subparsers.required = True
     for name in SUBCOMMANDS:
-        try:
-            module = importlib.import_module(f"platoonopt.cli.{name}_cmd")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"platoonopt.cli.{name}_cmd":
-                raise
-            continue
-        module.register(subparsers)
+        importlib.import_module(f"platoonopt.cli.{name}_cmd").register(subparsers)
     return parser
 
 

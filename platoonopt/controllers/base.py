@@ -230,8 +230,4 @@ def _load_builtin_controllers() -> None:
     import importlib
 
     for module in ("threshold", "mpc"):
-        try:
-            importlib.import_module(f"platoonopt.controllers.{module}")
-        except ModuleNotFoundError as exc:
-            if exc.name != f"platoonopt.controllers.{module}":
-                raise
+        importlib.import_module(f"platoonopt.controllers.{module}")
