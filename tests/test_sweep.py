@@ -228,5 +228,6 @@ def test_a_run_failing_inside_sumo_is_recorded(tmp_path):
         out=tmp_path / "out",
     )
     assert list(table["status"]) == ["failed", "failed"]
-    assert table["error"].str.contains("custom-network.net.xml").all()
+    assert table["error"].str.contains("custom.net.xml").all()
+    assert table["error"].str.contains("unclosed token").all()  # the XML reader's own message
     assert _visible(tmp_path / "out" / "runs") == sorted(table["run_id"])

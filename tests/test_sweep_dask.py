@@ -9,7 +9,11 @@ import pytest
 from platoonopt.sweep import sweep
 
 GRID = {"threshold_s": [0, 12], "d2_m": [500, 3000]}
-TIMING = ["wall_time_s"]
+
+
+def _timing(table: pd.DataFrame) -> list[str]:
+    """Columns that measure wall time, which differs between any two executions."""
+    return [c for c in table.columns if "wall" in c or "latency" in c]
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +29,8 @@ def test_dask_and_process_pool_give_the_same_table(tmp_path, cluster):
     pool = sweep("single-junction", GRID, workers=2, out=tmp_path / "pool", **kw)
     dask = sweep("single-junction", GRID, dask=cluster.scheduler_address, out=tmp_path / "dask", **kw)
     assert len(pool) == 8 and set(pool["status"]) == {"ok"}
-    pd.testing.assert_frame_equal(pool.drop(columns=TIMING), dask.drop(columns=TIMING))
+    assert _timing(pool) == _timing(dask) and "wall_time_s" in _timing(pool)
+    pd.testing.assert_frame_equal(pool.drop(columns=_timing(pool)), dask.drop(columns=_timing(dask)))
     on_disk = pd.read_parquet(tmp_path / "dask" / "results.parquet")
     pd.testing.assert_frame_equal(on_disk, dask)
     assert sorted(p.name for p in (tmp_path / "dask" / "runs").iterdir()) == sorted(dask["run_id"])
