@@ -120,6 +120,33 @@ def catch_up_profile(
     ``v_cap_mps`` (V̂f) and no way to arrive on time, the result is the paper's chase at V̂f (status
     ``"late"``).
     """
+    args = _checked(distance_m, time_s, v_start_mps, v_end_mps, accel_mps2, decel_mps2, v_cap_mps)
+    return _solve(*args)
+
+
+def catch_up_status(
+    distance_m: float,
+    time_s: float,
+    v_start_mps: float,
+    v_end_mps: float,
+    accel_mps2: float,
+    decel_mps2: float,
+    v_cap_mps: float,
+) -> Status:
+    """``catch_up_profile(...).status`` without solving for the cruise speed (no bisection)."""
+    args = _checked(distance_m, time_s, v_start_mps, v_end_mps, accel_mps2, decel_mps2, v_cap_mps)
+    return _STATUS[_classify(*args)[0]]
+
+
+def _checked(
+    distance_m: float,
+    time_s: float,
+    v_start_mps: float,
+    v_end_mps: float,
+    accel_mps2: float,
+    decel_mps2: float,
+    v_cap_mps: float,
+) -> tuple[float, float, float, float, float, float, float]:
     d = check_range("distance_m", distance_m, 0.0, None)
     t = check_range("time_s", time_s, None, None)
     vs = check_range("v_start_mps", v_start_mps, 0.0, None)
@@ -129,45 +156,72 @@ def catch_up_profile(
     cap = check_range("v_cap_mps", v_cap_mps, 0.0, None, lo_open=True)
     if ve > cap:
         raise ConfigError("v_end_mps", f"must not exceed v_cap_mps ({cap:g}), got {ve:g}")
+    return d, t, vs, ve, a, b, cap
 
-    def rate(v_from: float, v_to: float) -> float:
-        return a if v_to >= v_from else b
 
-    def phases(vc: float) -> tuple[float, float]:
-        return abs(vc - vs) / rate(vs, vc), abs(ve - vc) / rate(vc, ve)
+#: What each case of :func:`_classify` returns as the profile's status.
+_STATUS: dict[str, Status] = {"straight": "early", "chase": "late", "latest": "early", "bisect": "on_time"}
 
-    def covered(vc: float) -> float:
-        t1, t3 = phases(vc)
-        return 0.5 * (vs + vc) * t1 + vc * (t - t1 - t3) + 0.5 * (vc + ve) * t3
 
-    def build(vc: float, status: Status) -> CatchUpProfile:
-        t1, t3 = phases(vc)
-        s1 = 1.0 if vc >= vs else -1.0
-        s3 = 1.0 if ve >= vc else -1.0
-        return CatchUpProfile(d, t, vs, ve, vc, s1 * rate(vs, vc), s3 * rate(vc, ve), t1,
-                              max(t - t1 - t3, 0.0), t3, status)
+def _covered_m(vc: float, d: float, t: float, vs: float, ve: float, a: float, b: float) -> float:
+    """Distance covered by the three-phase profile with cruise speed ``vc`` (phases fit in ``t``)."""
+    t1 = abs(vc - vs) / (a if vc >= vs else b)
+    t3 = abs(ve - vc) / (a if ve >= vc else b)
+    return 0.5 * (vs + vc) * t1 + vc * (t - t1 - t3) + 0.5 * (vc + ve) * t3
 
+
+def _classify(
+    d: float, t: float, vs: float, ve: float, a: float, b: float, cap: float
+) -> tuple[str, float, float]:
+    """Which kind of profile (validated) inputs lead to, with the admissible cruise speeds ``(lo, hi)``.
+
+    ``"straight"``: not even the speed change to ``ve`` fits in ``t`` but the distance ends first;
+    ``"chase"``: no on-time profile under the cap; ``"latest"``: even the slowest profile arrives too
+    soon; ``"bisect"``: an on-time cruise speed exists in ``[lo, hi]``.
+    """
     # Admissible cruise speeds: the two phases fit in time_s (t1 + t3 is convex in v_c) and 0 <= v_c <= cap.
     hi = min(cap, _largest_speed(vs, ve, a, b, t))
     lo = max(0.0, _smallest_speed(vs, ve, a, b, t))
     if t > 0 and hi < lo:  # not even the speed change to v_end fits in time_s: go straight towards it
         r = a if ve >= vs else -b
         if vs * t + 0.5 * r * t * t >= d - 1e-9:
-            tau = _time_to_cover(d, vs, r)
-            return CatchUpProfile(d, t, vs, ve, vs + r * tau, r, 0.0, tau, 0.0, 0.0, "early")
-    if t <= 0 or hi < lo or covered(hi) < d - 1e-9:
+            return "straight", lo, hi
+    if t <= 0 or hi < lo or _covered_m(hi, d, t, vs, ve, a, b) < d - 1e-9:
+        return "chase", lo, hi
+    if _covered_m(lo, d, t, vs, ve, a, b) > d + 1e-9:
+        return "latest", lo, hi
+    return "bisect", lo, hi
+
+
+def _solve(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: float) -> CatchUpProfile:
+    """:func:`catch_up_profile` on validated inputs."""
+    kind, lo, hi = _classify(d, t, vs, ve, a, b, cap)
+    if kind == "straight":
+        r = a if ve >= vs else -b
+        tau = _time_to_cover(d, vs, r)
+        return CatchUpProfile(d, t, vs, ve, vs + r * tau, r, 0.0, tau, 0.0, 0.0, "early")
+    if kind == "chase":
         return _chase(d, t, vs, ve, a, b, cap)
-    if covered(lo) > d + 1e-9:
+    if kind == "latest":
         return _latest_arrival(d, t, vs, ve, a, b)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        if covered(mid) < d:
+        # the covered distance at mid (_covered_m), inlined: this loop runs every control tick
+        t1 = abs(mid - vs) / (a if mid >= vs else b)
+        t3 = abs(ve - mid) / (a if ve >= mid else b)
+        if 0.5 * (vs + mid) * t1 + mid * (t - t1 - t3) + 0.5 * (mid + ve) * t3 < d:
             lo = mid
         else:
             hi = mid
         if hi - lo <= 1e-12:
             break
-    return build(0.5 * (lo + hi), "on_time")
+    vc = 0.5 * (lo + hi)
+    r1 = a if vc >= vs else b
+    r3 = a if ve >= vc else b
+    t1, t3 = abs(vc - vs) / r1, abs(ve - vc) / r3
+    s1 = 1.0 if vc >= vs else -1.0
+    s3 = 1.0 if ve >= vc else -1.0
+    return CatchUpProfile(d, t, vs, ve, vc, s1 * r1, s3 * r3, t1, max(t - t1 - t3, 0.0), t3, "on_time")
 
 
 def speed_command_mps(
@@ -183,23 +237,46 @@ def speed_command_mps(
     """
     period = check_range("period_s", period_s, 0.0, None, lo_open=True)
     v = profile.v_start_mps
-    target = float(profile.distance_at(period))
+    target = _distance_at_s(profile, period)
+    a, b = accel_mps2, decel_mps2
 
     def covered(u: float) -> float:
-        rate = accel_mps2 if u >= v else -decel_mps2
+        rate = a if u >= v else -b
         tau = min(abs(u - v) / abs(rate), period)
         return v * tau + 0.5 * rate * tau * tau + (v + rate * tau) * (period - tau)
 
     # Beyond v ± rate·period the held speed is never reached within the period: no further effect.
-    lo, hi = max(0.0, v - decel_mps2 * period), min(v_cap_mps, v + accel_mps2 * period)
+    lo, hi = max(0.0, v - b * period), min(v_cap_mps, v + a * period)
     if target >= covered(hi):
         return hi
     if target <= covered(lo):
         return lo
     for _ in range(60):
         mid = 0.5 * (lo + hi)
-        lo, hi = (mid, hi) if covered(mid) < target else (lo, mid)
+        if mid == lo or mid == hi:
+            break  # lo and hi are neighbouring floats: no further step changes them
+        # covered(mid), inlined: this loop runs every control tick
+        rate = a if mid >= v else -b
+        tau = min(abs(mid - v) / abs(rate), period)
+        if v * tau + 0.5 * rate * tau * tau + (v + rate * tau) * (period - tau) < target:
+            lo = mid
+        else:
+            hi = mid
     return 0.5 * (lo + hi)
+
+
+def _distance_at_s(p: CatchUpProfile, t: float) -> float:
+    """``float(p.distance_at(t))`` for one time ``t`` (same arithmetic, without numpy)."""
+    duration = p.phase1_s + p.cruise_s + p.phase3_s
+    tc = min(max(t, 0.0), duration)
+    t1, t2 = p.phase1_s, p.phase1_s + p.cruise_s
+    a1 = min(tc, t1)
+    d = p.v_start_mps * a1 + 0.5 * p.accel1_mps2 * a1 * a1
+    d = d + p.cruise_speed_mps * min(max(tc - t1, 0.0), p.cruise_s)
+    a3 = max(tc - t2, 0.0)
+    d = d + p.cruise_speed_mps * a3 + 0.5 * p.accel3_mps2 * a3 * a3
+    final = p.cruise_speed_mps + p.accel3_mps2 * p.phase3_s
+    return d + final * max(t - duration, 0.0)
 
 
 def _latest_arrival(d: float, t: float, vs: float, ve: float, a: float, b: float) -> CatchUpProfile:

@@ -46,7 +46,7 @@ from platoonopt.controllers.base import (
 )
 from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS
-from platoonopt.profile import CatchUpProfile, catch_up_profile, speed_command_mps
+from platoonopt.profile import catch_up_profile, catch_up_status, speed_command_mps
 
 
 @dataclass(frozen=True)
@@ -244,20 +244,20 @@ class ThresholdController:
         distance = max(state.dist_to_junction_m or 0.0, 0.0)
         left_s = plan.target_time_s - now_s
         v_now = min(state.speed_mps, ctx.v_cap_mps)
+        a, b, cap = ctx.accel_mps2, ctx.decel_mps2, ctx.v_cap_mps
 
-        def plan_to(v_end: float) -> CatchUpProfile:
-            a, b = ctx.accel_mps2, ctx.decel_mps2
-            return catch_up_profile(distance, left_s, v_now, v_end, a, b, ctx.v_cap_mps)
+        def late(v_end: float) -> bool:  # the status alone needs no solving for the cruise speed
+            return catch_up_status(distance, left_s, v_now, v_end, a, b, cap) == "late"
 
-        profile = plan_to(ctx.v0_mps)
+        profile = catch_up_profile(distance, left_s, v_now, ctx.v0_mps, a, b, cap)
         if profile.status == "late":
-            if plan_to(ctx.v_cap_mps).status == "late":
-                return ctx.v_cap_mps
-            lo, hi = ctx.v0_mps, ctx.v_cap_mps
+            if late(cap):
+                return cap
+            lo, hi = ctx.v0_mps, cap
             for _ in range(30):
                 mid = 0.5 * (lo + hi)
-                lo, hi = (mid, hi) if plan_to(mid).status == "late" else (lo, mid)
-            profile = plan_to(hi)
+                lo, hi = (mid, hi) if late(mid) else (lo, mid)
+            profile = catch_up_profile(distance, left_s, v_now, hi, a, b, cap)
         return speed_command_mps(profile, ctx.control_period_s, ctx.accel_mps2, ctx.decel_mps2, ctx.v_cap_mps)
 
     def _finish(self, plan: _Plan, commands: list[Command]) -> None:
