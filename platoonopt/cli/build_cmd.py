@@ -13,6 +13,7 @@ from dataclasses import fields, is_dataclass
 from pathlib import Path
 from typing import Any
 
+from platoonopt.cli import options
 from platoonopt.layout import BuiltScenario
 
 
@@ -22,16 +23,9 @@ def register(subparsers: Any) -> None:
         help="write a scenario's SUMO network, routes, detectors and .sumocfg",
         description="Write the SUMO files of a scenario (shipped name or .toml path) into --out.",
     )
-    parser.add_argument("scenario", metavar="SCENARIO", help="'single-junction', 'i210' or a .toml file")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a parameter (repeatable), e.g. d1_m=1500 or threshold_s.J3=10",
-    )
-    parser.add_argument("--seed", type=_seed, default=0,
+    options.add_scenario_argument(parser)
+    options.add_set_option(parser)
+    parser.add_argument("--seed", type=options.seed, default=0,
                         help="seed of the demand and of SUMO, in [0, 2^31 - 1] (default 0)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="output folder")
     parser.add_argument(
@@ -42,15 +36,6 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--json", action="store_true", help="print the files and junction layouts as JSON")
     parser.set_defaults(func=run)
 
-
-def _seed(raw: str) -> int:
-    """``--seed``: a whole number; the range itself is checked by the build (one message for both)."""
-    try:
-        return int(raw)
-    except ValueError:
-        from platoonopt.build import MAX_SEED
-
-        raise argparse.ArgumentTypeError(f"expected an integer in [0, {MAX_SEED}], got {raw!r}") from None
 
 
 def layout_dict(built: BuiltScenario) -> dict[str, Any]:

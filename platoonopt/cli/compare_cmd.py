@@ -13,6 +13,7 @@ import math
 import sys
 from typing import Any
 
+from platoonopt.cli import options
 from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS
 
@@ -49,16 +50,9 @@ def register(subparsers: Any) -> None:
             f"Runs last {DEFAULT_DURATION_S:g} simulated seconds unless --duration-s says otherwise."
         ),
     )
-    parser.add_argument("scenario", metavar="SCENARIO", help="'single-junction', 'i210' or a .toml file")
+    options.add_scenario_argument(parser)
     parser.add_argument("--seeds", type=int, default=3, metavar="N", help="run seeds 0..N-1 (default 3)")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="parameter of every run (repeatable), e.g. d2_m=5000 or cav_ratio=0.2",
-    )
+    options.add_set_option(parser, "parameter of every run (repeatable), e.g. d2_m=5000 or cav_ratio=0.2")
     parser.add_argument(
         "--grid-s",
         default="0,5,10,15,20,25",

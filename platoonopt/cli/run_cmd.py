@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from platoonopt.cli import options
 from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS
 
@@ -44,7 +45,7 @@ def register(subparsers: Any) -> None:
         help="simulate a scenario in closed loop under a controller",
         description="Simulate a scenario (shipped name or .toml path) in SUMO under a controller.",
     )
-    parser.add_argument("scenario", metavar="SCENARIO", help="'single-junction', 'i210' or a .toml file")
+    options.add_scenario_argument(parser)
     parser.add_argument(
         "--controller",
         default="none",
@@ -58,15 +59,10 @@ def register(subparsers: Any) -> None:
         metavar="R",
         help="headway threshold r (s) at every junction",
     )
+    options.add_set_option(parser)
     parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a parameter (repeatable), e.g. d1_m=1500 or threshold_s.J3=10",
+        "--seed", type=options.seed, default=0, help="seed of the demand and of SUMO (default 0)"
     )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the demand and of SUMO (default 0)")
     parser.add_argument("--out", type=Path, default=None, metavar="DIR", help="save the result tables here")
     parser.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     parser.add_argument("--quiet", action="store_true", help="no progress line on stderr")
