@@ -14,6 +14,7 @@ and coasting cut) exactly over constant-acceleration phases, which is what the p
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Literal
 
@@ -204,15 +205,21 @@ def _solve(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: fl
         return _chase(d, t, vs, ve, a, b, cap)
     if kind == "latest":
         return _latest_arrival(d, t, vs, ve, a, b)
+    below, above = _cruise_bracket(lo, hi, d, t, vs, ve, a, b)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
-        # the covered distance at mid (_covered_m), inlined: this loop runs every control tick
-        t1 = abs(mid - vs) / (a if mid >= vs else b)
-        t3 = abs(ve - mid) / (a if ve >= mid else b)
-        if 0.5 * (vs + mid) * t1 + mid * (t - t1 - t3) + 0.5 * (mid + ve) * t3 < d:
+        if mid <= below:
             lo = mid
-        else:
+        elif mid >= above:
             hi = mid
+        else:
+            # the covered distance at mid (_covered_m), inlined: this loop runs every control tick
+            t1 = abs(mid - vs) / (a if mid >= vs else b)
+            t3 = abs(ve - mid) / (a if ve >= mid else b)
+            if 0.5 * (vs + mid) * t1 + mid * (t - t1 - t3) + 0.5 * (mid + ve) * t3 < d:
+                lo = mid
+            else:
+                hi = mid
         if hi - lo <= 1e-12:
             break
     vc = 0.5 * (lo + hi)
@@ -251,10 +258,17 @@ def speed_command_mps(
         return hi
     if target <= covered(lo):
         return lo
+    below, above = _command_bracket(covered, lo, hi, v, target, period, a, b)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         if mid == lo or mid == hi:
             break  # lo and hi are neighbouring floats: no further step changes them
+        if mid <= below:
+            lo = mid
+            continue
+        if mid >= above:
+            hi = mid
+            continue
         # covered(mid), inlined: this loop runs every control tick
         rate = a if mid >= v else -b
         tau = min(abs(mid - v) / abs(rate), period)
@@ -277,6 +291,104 @@ def _distance_at_s(p: CatchUpProfile, t: float) -> float:
     d = d + p.cruise_speed_mps * a3 + 0.5 * p.accel3_mps2 * a3 * a3
     final = p.cruise_speed_mps + p.accel3_mps2 * p.phase3_s
     return d + final * max(t - duration, 0.0)
+
+
+def _proven_bracket(
+    f: Callable[[float], float], x: float, delta: float, target: float, err: float, lo: float, hi: float
+) -> tuple[float, float]:
+    """Points around the root estimate ``x`` beyond which the bisection's comparisons are known.
+
+    ``f`` is the float evaluation of a function that is non-decreasing on ``[lo, hi]`` in exact
+    arithmetic and within ``err`` of it there. If ``f(x − δ) < target − 2·err``, every point at or
+    below ``x − δ`` has ``f < target`` (the exact function is below ``target − err`` there); likewise
+    above. A bisection that takes these comparisons without evaluating makes exactly the steps it
+    would make evaluating them, so its result is the same to the last bit, only cheaper. Returns
+    ``(-inf, inf)`` (nothing known) when the estimate cannot be confirmed.
+    """
+    for width in (delta, 1e3 * delta):
+        below, above = x - width, x + width
+        if below > lo and f(below) >= target - 2.0 * err:
+            continue
+        if above < hi and f(above) <= target + 2.0 * err:
+            continue
+        return (below if below > lo else -math.inf), (above if above < hi else math.inf)
+    return -math.inf, math.inf
+
+
+def _cruise_bracket(
+    lo: float, hi: float, d: float, t: float, vs: float, ve: float, a: float, b: float
+) -> tuple[float, float]:
+    """:func:`_proven_bracket` for the cruise-speed bisection of :func:`_solve`.
+
+    The covered distance F(v_c) has slope t − t1 − t3 (the cruise time, >= 0 where the phases fit)
+    and is quadratic above max(vs, ve) and below min(vs, ve), linear between: the root of the piece
+    that holds it is the estimate. Float error of one evaluation: well below 1e-13 · v_max · (t + t1 + t3).
+    """
+    top, bottom = (ve, vs) if ve >= vs else (vs, ve)
+    alpha = 0.5 / a + 0.5 / b
+    if top < hi and _covered_m(top, d, t, vs, ve, a, b) < d:  # above both: alpha v² − q v + c = 0
+        q = t + vs / a + ve / b
+        c = vs * vs / (2.0 * a) + ve * ve / (2.0 * b) + d
+        disc = q * q - 4.0 * alpha * c
+        x = 2.0 * c / (q + math.sqrt(disc)) if disc >= 0.0 and q > 0.0 else hi
+    elif bottom > lo and _covered_m(bottom, d, t, vs, ve, a, b) > d:  # below both: the larger root
+        q = t - vs / b - ve / a
+        c = vs * vs / (2.0 * b) + ve * ve / (2.0 * a) - d
+        disc = q * q - 4.0 * alpha * c
+        x = (math.sqrt(disc) - q) / (2.0 * alpha) if disc >= 0.0 else lo
+    else:  # between the two: linear
+        if ve >= vs:
+            slope, offset = t - (ve - vs) / a, (ve * ve - vs * vs) / (2.0 * a)
+        else:
+            slope, offset = t - (vs - ve) / b, (vs * vs - ve * ve) / (2.0 * b)
+        x = (d - offset) / slope if slope > 0.0 else lo
+    if not lo <= x <= hi:
+        return -math.inf, math.inf
+    v_max = max(top, hi)
+    err = 1e-13 * v_max * (abs(t) + 2.0 * v_max / min(a, b)) + 1e-14 * (d + 1.0)
+    t1 = abs(x - vs) / (a if x >= vs else b)
+    t3 = abs(ve - x) / (a if ve >= x else b)
+    cruise = t - t1 - t3
+    delta = max(8.0 * err / cruise if cruise > 0.0 else 1e-6, 1e-15 * (1.0 + x))
+    for width in (delta, 1e3 * delta):
+        below, above = x - width, x + width
+        if below > lo and _covered_m(below, d, t, vs, ve, a, b) >= d - 2.0 * err:
+            continue
+        if above < hi and _covered_m(above, d, t, vs, ve, a, b) <= d + 2.0 * err:
+            continue
+        return (below if below > lo else -math.inf), (above if above < hi else math.inf)
+    return -math.inf, math.inf
+
+
+def _command_bracket(
+    covered: Callable[[float], float],
+    lo: float,
+    hi: float,
+    v: float,
+    target: float,
+    period: float,
+    a: float,
+    b: float,
+) -> tuple[float, float]:
+    """:func:`_proven_bracket` for the bisection of :func:`speed_command_mps`.
+
+    Holding u for the period covers v·P + w·P − w²/(2a) for u = v + w >= v and v·P − w·P + w²/(2b)
+    for u = v − w < v (slope P − τ >= 0): the root of the quadratic is the estimate.
+    """
+    dev = target - v * period
+    if dev >= 0.0:
+        disc = period * period - 2.0 * dev / a
+        x = v + 2.0 * dev / (period + math.sqrt(disc)) if disc >= 0.0 else hi
+    else:
+        disc = period * period + 2.0 * dev / b
+        x = v + 2.0 * dev / (period + math.sqrt(disc)) if disc >= 0.0 else lo
+    if not lo <= x <= hi:
+        return -math.inf, math.inf
+    err = 1e-13 * (abs(v) + (a + b) * period) * period + 1e-14 * (abs(target) + 1.0)
+    tau = abs(x - v) / (a if x >= v else b)
+    slack = period - tau
+    delta = 8.0 * err / slack if slack > 0.0 else 1e-6
+    return _proven_bracket(covered, x, max(delta, 1e-15 * (1.0 + x)), target, err, lo, hi)
 
 
 def _latest_arrival(d: float, t: float, vs: float, ve: float, a: float, b: float) -> CatchUpProfile:
