@@ -1,17 +1,22 @@
-"""Executor overhead: plain ``sumo -c`` vs the closed loop, and ways of reading fuel from libsumo.
+"""Executor overhead: plain ``sumo -c`` vs the closed loop on the same built scenario.
 
 Builds one scenario with background traffic (so SUMO has real work), then times, each in its own
-process and repeated (best of ``--repeat``):
+process, alternating the variants round by round and keeping the best of ``--repeat`` rounds (other
+work on the machine only ever makes a run slower):
 
-* ``sumo -c`` on the built ``.sumocfg`` (same seed): the reference;
-* the executor with the threshold controller (``platoonopt.sumo.executor.execute`` on the same
-  built files, i.e. ``platoonopt run`` without the build step);
-* bare libsumo step loops reading every vehicle's fuel each step in different ways: nothing
-  (stepping only), the ``vehicle.getFuelConsumption`` wrapper in a Python loop, the compiled
-  getter mapped over the id tuple (what the executor does), ``vehicle.subscribe`` with
-  ``getAllSubscriptionResults``, one ``edge.getFuelConsumption`` per edge (no per-vehicle split).
+* (a) ``sumo -c`` on the built ``.sumocfg`` (same seed): the reference of the goal;
+* (b) ``sumo -c`` with the emissions device on every vehicle (``--device.emissions.probability 1``,
+  no output file): SUMO computing the same per-vehicle fuel the executor's ledger reads every step,
+  i.e. the least a run with fuel accounting can cost inside SUMO;
+* (c) the executor with ``none`` and (d) with the threshold policy
+  (``platoonopt.sumo.executor.execute`` on the same built files, i.e. ``platoonopt run`` without the
+  build step), each split into SUMO's start, SUMO's steps, the controller's ``decide`` and the rest
+  (the executor's own Python work per step and the result tables);
+* with ``--probes``: bare libsumo step loops, with no reads and reading every vehicle's fuel every
+  step with the compiled getter (what the executor does), to show what the fuel reads alone cost.
 
-Prints wall times and ratios to ``sumo -c`` side by side. Goal: executor / sumo <= 1.15.
+Prints wall times and ratios of (c), (d) to (a) and (b), and whether the goal (d) / (a) <= 1.15 is
+met.
 
     python benchmarks/executor_overhead.py [--scenario i210] [--duration-s 900] [--background-ratio 0.5]
 """
@@ -26,36 +31,32 @@ import tempfile
 import time
 from pathlib import Path
 
+GOAL_RATIO = 1.15
+
 _PROBE = r"""
 import json, sys, time
 import numpy as np
 import libsumo
-from platoonopt.sumo.binaries import sumo_binary
+from platoonopt.sumo.binaries import sumo_binary, sumo_home
+sumo_home()
 cfg, seed, mode = sys.argv[1], sys.argv[2], sys.argv[3]
 t0, c0 = time.perf_counter(), time.process_time()
 libsumo.start([str(sumo_binary("sumo")), "-c", cfg, "--seed", seed, "--no-step-log", "true",
                "--no-warnings", "true", "--duration-log.disable", "true"])
-V, S, E = libsumo.vehicle, libsumo.simulation, libsumo.edge
-raw = libsumo._libsumo.vehicle_getFuelConsumption
-edges = [e for e in E.getIDList()]
+S, raw = libsumo.simulation, libsumo._libsumo
+fuel, step = raw.vehicle_getFuelConsumption, raw.simulation_step
 end = S.getEndTime()
-total = 0.0
+alive, ids, total = {}, (), 0.0
 while S.getTime() < end - 1e-9 and (S.getTime() == 0 or S.getMinExpectedNumber() > 0):
-    libsumo.simulationStep()
-    if mode == "step":
-        continue
-    if mode == "getter":
-        for v in V.getIDList():
-            total += V.getFuelConsumption(v)
-    elif mode == "mapped":
-        ids = V.getIDList()
-        total += np.fromiter(map(raw, ids), dtype=float, count=len(ids)).sum()
-    elif mode == "subscribe":
-        for v in S.getDepartedIDList():
-            V.subscribe(v, [libsumo.VAR_FUELCONSUMPTION])
-        total += sum(d[libsumo.VAR_FUELCONSUMPTION] for d in V.getAllSubscriptionResults().values())
-    elif mode == "edges":
-        total += sum(map(E.getFuelConsumption, edges))
+    step(0.0)
+    if mode == "mapped":
+        departed, arrived = S.getDepartedIDList(), S.getArrivedIDList()
+        if departed or arrived:
+            alive.update(dict.fromkeys(departed))
+            for v in arrived:
+                alive.pop(v, None)
+            ids = tuple(alive)
+        total += np.fromiter(map(fuel, ids), dtype=float, count=len(ids)).sum()
 libsumo.close()
 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
 print(json.dumps({"wall_s": wall, "cpu_s": cpu, "fuel": total}))
@@ -64,69 +65,56 @@ print(json.dumps({"wall_s": wall, "cpu_s": cpu, "fuel": total}))
 _EXECUTOR = r"""
 import json, sys, tempfile, time
 from pathlib import Path
+import platoonopt.sumo.backend as backend
+import platoonopt.sumo.executor as executor
 from platoonopt.scenario import build_scenario, load_scenario
-from platoonopt.sumo.executor import execute, resolve_controller
 spec = json.loads(sys.argv[1])
 scenario = load_scenario(spec["scenario"], spec["overrides"])
-seed = spec["seed"]
-built = build_scenario(scenario, Path(tempfile.mkdtemp(prefix="platoonopt-bench-")) / "build", seed=seed)
 params = scenario.params
-controller = resolve_controller(spec["controller"], None, params)
+folder = Path(tempfile.mkdtemp(prefix="platoonopt-bench-"))
+built = build_scenario(scenario, folder / "build", seed=spec["seed"])
+times = {"start_s": 0.0, "sumo_step_s": 0.0}
+open_sumo, step = executor.open_sumo, backend.SumoConnection.step
+def timed_open(*args, **kwargs):
+    t = time.perf_counter()
+    try:
+        return open_sumo(*args, **kwargs)
+    finally:
+        times["start_s"] += time.perf_counter() - t
+def timed_step(self):
+    t = time.perf_counter()
+    step(self)
+    times["sumo_step_s"] += time.perf_counter() - t
+executor.open_sumo, backend.SumoConnection.step = timed_open, timed_step
+controller = executor.resolve_controller(spec["controller"], None, params)
 t0, c0 = time.perf_counter(), time.process_time()
-result = execute(built, params, controller, seed=seed)
+result = executor.execute(built, params, controller, seed=spec["seed"])
 wall, cpu = time.perf_counter() - t0, time.process_time() - c0
 s = result.summary
-print(json.dumps({"wall_s": wall, "cpu_s": cpu, "controller_s": s["controller_wall_s"],
+print(json.dumps({"wall_s": wall, "cpu_s": cpu, "controller_s": s["controller_wall_s"], **times,
                   "vehicles": s["vehicles"], "platoons": s["platoons_formed"]}))
 """
 
 
-def _best(cmd: list[str], repeat: int, key: str = "wall_s") -> dict:
-    best: dict | None = None
-    for _ in range(repeat):
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True)
-        data = json.loads(out.stdout.strip().splitlines()[-1])
-        if best is None or data[key] < best[key]:
-            best = data
-    assert best is not None
-    return best
+def _run_json(cmd: list[str]) -> dict:
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _sumo_times(cfg: Path, seed: int, repeat: int) -> dict:
-    """Best wall time of plain ``sumo -c`` and the CPU time of that run."""
+def _run_sumo(cfg: Path, seed: int, extra: list[str]) -> dict:
+    """Wall and CPU time of one plain ``sumo -c`` process."""
     import resource
 
     from platoonopt.sumo.binaries import sumo_binary, sumo_env
 
-    best = {"wall_s": float("inf"), "cpu_s": float("inf")}
-    for _ in range(repeat):
-        r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        t0 = time.perf_counter()
-        subprocess.run(
-            [
-                str(sumo_binary("sumo")),
-                "-c",
-                str(cfg),
-                "--seed",
-                str(seed),
-                "--no-step-log",
-                "true",
-                "--no-warnings",
-                "true",
-                "--duration-log.disable",
-                "true",
-            ],
-            check=True,
-            env=sumo_env(),
-            cwd=cfg.parent,
-            capture_output=True,
-        )
-        wall = time.perf_counter() - t0
-        r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)
-        if wall < best["wall_s"]:
-            best = {"wall_s": wall, "cpu_s": cpu}
-    return best
+    cmd = [str(sumo_binary("sumo")), "-c", str(cfg), "--seed", str(seed), "--no-step-log", "true"]
+    cmd += ["--no-warnings", "true", "--duration-log.disable", "true", *extra]
+    r0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, env=sumo_env(), cwd=cfg.parent, capture_output=True)
+    wall = time.perf_counter() - t0
+    r1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return {"wall_s": wall, "cpu_s": (r1.ru_utime - r0.ru_utime) + (r1.ru_stime - r0.ru_stime)}
 
 
 def main() -> int:
@@ -137,70 +125,78 @@ def main() -> int:
     ap.add_argument("--duration-s", type=float, default=900.0)
     ap.add_argument("--background-ratio", type=float, default=0.5)
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--repeat", type=int, default=5, help="rounds; the best of each variant is kept")
     ap.add_argument("--controller", default="threshold")
+    ap.add_argument("--probes", action="store_true", help="also time bare libsumo loops (fuel reads)")
     args = ap.parse_args()
 
     overrides = {"duration_s": args.duration_s, "background_ratio": args.background_ratio}
     scenario = load_scenario(args.scenario, overrides)
     with tempfile.TemporaryDirectory(prefix="platoonopt-bench-") as tmp:
         built = build_scenario(scenario, Path(tmp) / "build", seed=args.seed)
-        spec = json.dumps(
-            {
-                "scenario": args.scenario,
-                "overrides": overrides,
-                "seed": args.seed,
-                "controller": args.controller,
-            }
-        )
         cfg = built.sumocfg_file
-        rows: list[tuple[str, dict, str]] = []
-        sumo = _sumo_times(cfg, args.seed, args.repeat)
-        rows.append(("sumo -c (subprocess)", sumo, ""))
-        ex = _best([sys.executable, "-c", _EXECUTOR, spec], args.repeat)
-        rows.append(
-            (
-                f"executor, {args.controller}",
-                ex,
-                f"controller.decide {ex['controller_s']:.2f} s, {ex['vehicles']} vehicles, "
-                f"{ex['platoons']} platoons",
-            )
-        )
-        probes = {}
-        for mode in ("step", "getter", "mapped", "subscribe", "edges"):
-            probes[mode] = _best([sys.executable, "-c", _PROBE, str(cfg), str(args.seed), mode], args.repeat)
-        labels = {
-            "step": "libsumo step loop, no reads",
-            "getter": "  + getFuelConsumption wrapper, loop",
-            "mapped": "  + compiled getter, map (executor)",
-            "subscribe": "  + vehicle.subscribe, all results",
-            "edges": "  + edge.getFuelConsumption per edge",
-        }
-        for mode, data in probes.items():
-            rows.append((labels[mode], data, ""))
 
+        def spec(controller: str) -> str:
+            return json.dumps(
+                {
+                    "scenario": args.scenario,
+                    "overrides": overrides,
+                    "seed": args.seed,
+                    "controller": controller,
+                }
+            )
+
+        variants: dict[str, object] = {
+            "(a) sumo -c": lambda: _run_sumo(cfg, args.seed, []),
+            "(b) sumo -c, emissions device on all": lambda: _run_sumo(
+                cfg, args.seed, ["--device.emissions.probability", "1"]
+            ),
+            "(c) executor, none": lambda: _run_json([sys.executable, "-c", _EXECUTOR, spec("none")]),
+            f"(d) executor, {args.controller}": lambda: _run_json(
+                [sys.executable, "-c", _EXECUTOR, spec(args.controller)]
+            ),
+        }
+        if args.probes:
+            probes = (("step", "libsumo step loop, no reads"), ("mapped", "  + every fuel, mapped"))
+            for mode, label in probes:
+                variants[label] = lambda mode=mode: _run_json(
+                    [sys.executable, "-c", _PROBE, str(cfg), str(args.seed), mode]
+                )
+        best: dict[str, dict] = {}
+        for _ in range(args.repeat):
+            for name, fn in variants.items():
+                data = fn()  # type: ignore[operator]
+                if name not in best or data["wall_s"] < best[name]["wall_s"]:
+                    best[name] = data
+
+    names = list(variants)
+    a, b = best[names[0]], best[names[1]]
+    c, d = best[names[2]], best[names[3]]
     print(
         f"{args.scenario}: duration {args.duration_s:g} s, background_ratio {args.background_ratio:g}, "
-        f"seed {args.seed}, best wall time of {args.repeat}"
+        f"seed {args.seed}, {d['vehicles']} vehicles, {d['platoons']} platoons; best of {args.repeat} "
+        "alternating rounds"
     )
-    print(f"{'variant':<40} {'wall s':>7} {'/ sumo':>7} {'cpu s':>7} {'/ sumo':>7}  notes")
-    for name, t, note in rows:
+    print(f"{'variant':<40} {'wall s':>7} {'/ (a)':>6} {'/ (b)':>6} {'cpu s':>7}  split (executor)")
+    for name in names:
+        t = best[name]
+        split = ""
+        if "sumo_step_s" in t:
+            rest = t["wall_s"] - t["start_s"] - t["sumo_step_s"] - t["controller_s"]
+            split = (
+                f"start {t['start_s']:.2f}, sumo steps {t['sumo_step_s']:.2f}, "
+                f"decide {t['controller_s']:.2f}, rest {rest:.2f}"
+            )
+        wall = t["wall_s"]
         print(
-            f"{name:<40} {t['wall_s']:7.3f} {t['wall_s'] / sumo['wall_s']:7.3f} "
-            f"{t['cpu_s']:7.3f} {t['cpu_s'] / sumo['cpu_s']:7.3f}  {note}"
+            f"{name:<40} {wall:7.3f} {wall / a['wall_s']:6.3f} {wall / b['wall_s']:6.3f} "
+            f"{t['cpu_s']:7.3f}  {split}"
         )
-    step = probes["step"]
+    ratio = d["wall_s"] / a["wall_s"]
     print(
-        "fuel reads relative to the bare libsumo loop (wall / cpu): "
-        + ", ".join(
-            f"{m} {probes[m]['wall_s'] / step['wall_s']:.3f} / {probes[m]['cpu_s'] / step['cpu_s']:.3f}"
-            for m in ("getter", "mapped", "subscribe", "edges")
-        )
-    )
-    print(
-        f"executor / sumo -c wall-time ratio: {ex['wall_s'] / sumo['wall_s']:.3f} (goal <= 1.15); "
-        f"cpu-time ratio {ex['cpu_s'] / sumo['cpu_s']:.3f}; without the controller's own time "
-        f"{(ex['wall_s'] - ex['controller_s']) / sumo['wall_s']:.3f}"
+        f"goal: executor ({args.controller}) / sumo -c <= {GOAL_RATIO:g}: {ratio:.3f} -> "
+        f"{'met' if ratio <= GOAL_RATIO else 'NOT met'}; against sumo -c with emissions "
+        f"{d['wall_s'] / b['wall_s']:.3f}; none / sumo -c {c['wall_s'] / a['wall_s']:.3f}"
     )
     return 0
 
