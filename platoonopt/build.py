@@ -83,7 +83,7 @@ def sumocfg_xml(stem: str, params: RunParams, seed: int, emissions_output: bool)
         "    </input>\n"
         "    <time>\n"
         '        <begin value="0"/>\n'
-        f'        <end value="{params.duration_s:g}"/>\n'
+        f'        <end value="{params.duration_s + params.drain_s:g}"/>\n'
         f'        <step-length value="{params.step_length_s:g}"/>\n'
         "    </time>\n"
         f"{extra}"
@@ -171,7 +171,7 @@ def build(
         cacc_type_id=dm.CACC_TYPE_ID,
         background_type_ids=(dm.BACKGROUND_TYPE_ID,),
         seed=seed,
-        duration_s=params.duration_s,
+        duration_s=params.duration_s + params.drain_s,
         step_length_s=params.step_length_s,
     )
 

@@ -141,6 +141,10 @@ class ComparisonResult:
         return folder
 
 
+#: Drain time (s) after the demand window, long enough for the longest I-210 trip in free flow.
+DEFAULT_DRAIN_S = 1800.0
+
+
 def compare(
     scenario: str | os.PathLike[str],
     *,
@@ -160,6 +164,8 @@ def compare(
         seeds: number of seeds (0..N-1) or the seeds themselves; every policy runs every seed.
         overrides: ``--set`` parameters of every run (``duration_s``, ``d2_m`` ...). A per-junction
             threshold (``threshold_s.J3``) keeps applying to its junction in every threshold run.
+            ``drain_s`` defaults to :data:`DEFAULT_DRAIN_S`: runs go on until every vehicle that
+            departed inside ``duration_s`` has arrived.
         threshold_grid_s: thresholds r (s) of the grid.
         workers: local processes at once (default: CPU count).
         dask_address: run on the ``dask.distributed`` scheduler at this address instead.
@@ -182,6 +188,10 @@ def compare(
     if out is not None and Path(out).exists() and not Path(out).is_dir():
         raise ConfigError("out", f"{out} exists and is not a folder")
     overrides = dict(overrides or {})
+    # Every trip that starts in the demand window is driven to its end, so that policies are compared
+    # on the same completed trips: a fixed window would cut coordinated trucks off after they paid
+    # for catching up but before they earned their platoon saving.
+    overrides.setdefault("drain_s", DEFAULT_DRAIN_S)
     scen = load_scenario(scenario if isinstance(scenario, str) else Path(scenario), overrides)
     p = scen.params
     fuel = FuelModel.from_sumo(p.cav_emission_class)

@@ -63,7 +63,8 @@ class BuiltScenario:
 
     ``cav_type_id`` is the vType of controlled trucks, ``cacc_type_id`` the CACC follower type the
     executor switches platoon followers to; ``background_type_ids`` are uncontrolled types.
-    ``sumocfg_file`` runs with plain ``sumo -c`` and is exactly what the executor runs.
+    ``sumocfg_file`` runs with plain ``sumo -c`` and is exactly what the executor runs;
+    ``duration_s`` is its end time (the demand window plus any drain time).
     """
 
     name: str

@@ -30,6 +30,7 @@ class Bound:
 BOUNDS: Mapping[str, Bound] = MappingProxyType(
     {
         "duration_s": Bound(0, 3 * 3600 * 4, lo_open=True),
+        "drain_s": Bound(0, 7200),
         "step_length_s": Bound(0.05, 2.0),
         "control_period_s": Bound(0.05, 60.0),
         "d1_m": Bound(0, 5000, lo_open=True),
@@ -57,6 +58,9 @@ class RunParams:
 
     Attributes:
         duration_s: simulated time; demand is generated only inside it.
+        drain_s: extra simulated time after ``duration_s`` in which nothing departs and the run goes on
+            until every vehicle has left (or the time is up), so that policies are compared on the same
+            completed trips rather than on what a fixed window happens to cut off.
         step_length_s: SUMO integration step.
         control_period_s: how often the controller is asked to decide (a multiple of the step).
         d1_m: coordination radius: detectors sit this far upstream of each junction.
@@ -81,6 +85,7 @@ class RunParams:
     """
 
     duration_s: float = 1800.0
+    drain_s: float = 0.0
     step_length_s: float = 0.5
     control_period_s: float = 1.0
     d1_m: float = 1000.0

@@ -58,9 +58,9 @@ def test_none_saves_nothing_and_threshold_zero_is_no_coordination(result) -> Non
 def test_deltas_equal_the_executors_uncoordinated_twin(result) -> None:
     """The ``none`` run of a seed is the same demand the executor's baseline twin runs."""
     res, _ = result
-    twin = run(
-        "single-junction", "threshold", seed=1, overrides={**SHORT, "threshold_s": 10.0}, baseline=True
-    )
+    overrides = {**res.inputs["overrides"], "threshold_s": 10.0}  # compare's own, drain time included
+    assert overrides["drain_s"] > 0
+    twin = run("single-junction", "threshold", seed=1, overrides=overrides, baseline=True)
     row = res.runs[(res.runs["policy"] == "threshold_10") & (res.runs["seed"] == 1)].iloc[0]
     none = res.runs[(res.runs["policy"] == "none") & (res.runs["seed"] == 1)].iloc[0]
     assert row["total_fuel_g"] == twin.summary["total_fuel_g"]
