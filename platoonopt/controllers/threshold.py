@@ -20,7 +20,8 @@ V̂f arrives on time, the follower keeps chasing at V̂f (eq. ``Eq.speed_limit``
 coordination zone and after the junction.
 
 After the junction a coordinated follower closes on its predecessor (speed = predecessor speed plus
-the spacing error over ``closing_time_s``, capped at V̂f) until the executor reports it platooned
+the spacing error over ``closing_time_s``, capped at V̂f, never below the slower of the two and
+never dropping faster than the trucks' decel over a control period) until the executor reports it platooned
 (within r2; the executor alone decides when it is within r1 and switches it to CACC), then its speed
 is released. It is also released when it leaves the cruising zone, when its predecessor leaves the
 network or the cruising zone first, or when it ends up ahead of its predecessor (then it also leaves
@@ -229,6 +230,15 @@ class ThresholdController:
             return
         desired_m = self._gap_s * pred.speed_mps
         speed = pred.speed_mps + (spacing_m - desired_m) / self.closing_time_s
+        # Never brake to open the spacing (the CACC follower keeps its own time gap once switched) and
+        # never ask for a drop faster than decel over one period: SUMO enforces a lowered maximum
+        # speed at emergency deceleration, and braking below the coasting cut throws the truck's
+        # kinetic energy away.
+        speed = max(
+            speed,
+            min(state.speed_mps, pred.speed_mps),
+            state.speed_mps - ctx.decel_mps2 * ctx.control_period_s,
+        )
         commands.append(SetSpeed(plan.vehicle_id, min(max(speed, 0.0), ctx.v_cap_mps)))
 
     def _approach_speed(self, plan: _Plan, state: VehicleState, now_s: float) -> float:

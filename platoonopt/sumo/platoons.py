@@ -6,10 +6,12 @@ before it (its *predecessor*). A controller's ``JoinPlatoon(f, leader)`` puts ``
 
 * ``JOINING`` -> ``FOLLOWER`` when SUMO's leader of ``f`` (``vehicle.getLeader``) is its predecessor
   and the gap is at most ``r1_m``: any speed command on ``f`` is released, ``f`` is switched to the CACC
-  follower vType, and its desired speed is raised to V̂f (``setSpeedFactor(v_cap / lane limit)``),
+  follower vType, and its desired speed is raised to V0 + ``CACC_CLOSING_MARGIN_MPS`` (at most V̂f),
   so that SUMO's CACC model closes the gap (the paper's catch-up stage within r1) and then keeps its
   time gap behind the predecessor. A vType switch alone would keep the truck's desired speed V0, and
-  a follower at V0 behind a leader at V0 never closes in.
+  a follower at V0 behind a leader at V0 never closes in; closing at V̂f instead overshoots and
+  brakes below SUMO's coasting cut, which throws the kinetic energy away (measured on
+  single-junction: about 250 g of raw fuel per 900 s run).
 * a ``FOLLOWER`` is *platooned* while that gap is at most ``r2_m`` (the fuel ledger then applies η).
 * the link behind the predecessor breaks -- and ``f`` is released (vType back to the CAV type) --
   when the routes diverge (the edge after ``f``'s current edge differs from the edge the predecessor
@@ -29,6 +31,9 @@ from dataclasses import dataclass, field
 
 from platoonopt.sumo.backend import SumoConnection
 from platoonopt.sumo.events import EventLog
+
+#: Speed (m/s) above V0 at which a CACC follower closes the gap to its predecessor.
+CACC_CLOSING_MARGIN_MPS = 1.0
 
 
 class Role(enum.Enum):
@@ -288,7 +293,9 @@ class PlatoonManager:
         self._release_speed(t, f)
         if not self._set_type(f, self.cacc_type_id):
             return False
-        self.conn.vehicle.setSpeedFactor(f, self.v_cap_mps / self.conn.vehicle.getAllowedSpeed(f))
+        limit = self.conn.vehicle.getAllowedSpeed(f)
+        closing_mps = min(self.v_cap_mps, self._cav_speed_factor * limit + CACC_CLOSING_MARGIN_MPS)
+        self.conn.vehicle.setSpeedFactor(f, closing_mps / limit)
         self.member(f).role = Role.FOLLOWER
         self.cacc_switches += 1
         self.events.add(
