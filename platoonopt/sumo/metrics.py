@@ -107,7 +107,10 @@ def platoons_frame(loop: ClosedLoop) -> pd.DataFrame:
                 "formed": p.formed_s is not None,
                 "size": p.size,
                 "max_members": p.max_members,
-                "platooned_m": float(sum(members[v].platooned_m for v in p.ever_platooned if v in members)),
+                # summed in id order: a set's order depends on the process's hash seed
+                "platooned_m": float(
+                    sum(members[v].platooned_m for v in sorted(p.ever_platooned) if v in members)
+                ),
             }
         )
     df = pd.DataFrame(
