@@ -24,9 +24,7 @@ from __future__ import annotations
 import json
 import math
 import os
-import sys
 import tempfile
-import types
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -36,6 +34,7 @@ from typing import Any
 import pandas as pd
 
 from platoonopt import compare_tables as ct
+from platoonopt._api import make_module_callable
 from platoonopt.compare_tables import POLICY_BEST, POLICY_MPC, POLICY_NONE, POLICY_RSTAR, threshold_policy
 from platoonopt.errors import ConfigError, SimulationError, check_range
 from platoonopt.params import BOUNDS
@@ -309,11 +308,4 @@ def _plain(value: Any) -> Any:
     return value
 
 
-class _CallableModule(types.ModuleType):
-    """Lets ``platoonopt.compare(...)`` work after ``platoonopt.compare`` (this module) has been imported."""
-
-    def __call__(self, *args: Any, **kwargs: Any) -> ComparisonResult:
-        return compare(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule
+make_module_callable(__name__, compare)

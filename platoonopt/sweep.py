@@ -17,8 +17,6 @@ import itertools
 import json
 import math
 import os
-import sys
-import types
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -26,6 +24,7 @@ from typing import Any
 
 import pandas as pd
 
+from platoonopt._api import make_module_callable
 from platoonopt.errors import ConfigError
 from platoonopt.sweep_store import read_results, results_table
 
@@ -405,11 +404,4 @@ class _nullcontext:
         return None
 
 
-class _CallableModule(types.ModuleType):
-    """Lets ``platoonopt.sweep(...)`` work after ``platoonopt.sweep`` (this module) has been imported."""
-
-    def __call__(self, *args: Any, **kwargs: Any) -> pd.DataFrame:
-        return sweep(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule
+make_module_callable(__name__, sweep)
