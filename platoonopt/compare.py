@@ -37,7 +37,7 @@ from platoonopt import compare_tables as ct
 from platoonopt._api import make_module_callable
 from platoonopt.compare_tables import POLICY_BEST, POLICY_MPC, POLICY_NONE, POLICY_RSTAR, threshold_policy
 from platoonopt.errors import ConfigError, SimulationError, check_range
-from platoonopt.params import BOUNDS
+from platoonopt.params import BOUNDS, DEFAULT_DRAIN_S
 
 __all__ = [
     "POLICY_BEST",
@@ -140,10 +140,6 @@ class ComparisonResult:
         return folder
 
 
-#: Drain time (s) after the demand window, long enough for the longest I-210 trip in free flow.
-DEFAULT_DRAIN_S = 1800.0
-
-
 def compare(
     scenario: str | os.PathLike[str],
     *,
@@ -163,8 +159,8 @@ def compare(
         seeds: number of seeds (0..N-1) or the seeds themselves; every policy runs every seed.
         overrides: ``--set`` parameters of every run (``duration_s``, ``d2_m`` ...). A per-junction
             threshold (``threshold_s.J3``) keeps applying to its junction in every threshold run.
-            ``drain_s`` defaults to :data:`DEFAULT_DRAIN_S`: runs go on until every vehicle that
-            departed inside ``duration_s`` has arrived.
+            ``drain_s`` defaults to :data:`platoonopt.params.DEFAULT_DRAIN_S`: runs go on until every
+            vehicle that departed inside ``duration_s`` has arrived.
         threshold_grid_s: thresholds r (s) of the grid.
         workers: local processes at once (default: CPU count).
         dask_address: run on the ``dask.distributed`` scheduler at this address instead.

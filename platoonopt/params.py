@@ -17,6 +17,10 @@ from platoonopt.errors import ConfigError, check_range
 
 MPH_TO_MPS = 0.44704
 
+#: Drain time (s) after the demand window that comparisons use: long enough for the longest I-210
+#: trip in free flow, and runs stop as soon as the network is empty.
+DEFAULT_DRAIN_S = 1800.0
+
 
 @dataclass(frozen=True)
 class Bound:
