@@ -159,7 +159,12 @@ class PlatoonManager:
         if self.predecessor(follower) == leader:
             return True  # already there
         lm = self.member(leader)
+        refusal = None
         if lm.platoon is not None and follower in lm.platoon.members:
+            refusal = "already in that platoon"
+        elif lm.platoon is not None and len(lm.platoon.members) >= self.max_size:
+            refusal = "platoon full"
+        if refusal is not None:
             self.events.add(
                 t,
                 "join_refused",
@@ -167,18 +172,7 @@ class PlatoonManager:
                 junction_id=junction_id,
                 other_id=leader,
                 platoon_id=lm.platoon.platoon_id,
-                detail="already in that platoon",
-            )
-            return False
-        if lm.platoon is not None and len(lm.platoon.members) >= self.max_size:
-            self.events.add(
-                t,
-                "join_refused",
-                follower,
-                junction_id=junction_id,
-                other_id=leader,
-                platoon_id=lm.platoon.platoon_id,
-                detail="platoon full",
+                detail=refusal,
             )
             return False
         if self.in_platoon(follower):
