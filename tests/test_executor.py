@@ -304,3 +304,13 @@ def test_traci_and_libsumo_bindings_give_the_same_run(tmp_path: Path) -> None:
     assert a["joins"] == 1 and a["platoons_formed"] == 1
     for key in ("total_fuel_g", "fuel_d1_g", "fuel_d2_g", "platooned_km", "cacc_switches", "detections"):
         assert a[key] == pytest.approx(b[key], rel=1e-9), key
+
+
+def test_control_context_carries_the_run_parameters(tmp_path: Path) -> None:
+    from platoonopt.sumo.executor import control_context
+
+    params = PARAMS.with_overrides({"platoon_gap_s": "3.5", "max_platoon_size": "4", "r2_m": "12"})
+    built = merge_scenario(tmp_path, params, [])
+    ctx = control_context(built, params, seed=7)
+    assert (ctx.platoon_gap_s, ctx.max_platoon_size, ctx.r1_m, ctx.r2_m, ctx.v_min_mps, ctx.seed) == (
+        3.5, 4, params.r1_m, 12.0, params.v_min_mps, 7)

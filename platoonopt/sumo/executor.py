@@ -252,6 +252,11 @@ def control_context(built: BuiltScenario, params: RunParams, seed: int) -> Contr
         control_period_s=params.control_period_s,
         fuel_model=_fuel_model(params.cav_emission_class),
         seed=int(seed),
+        v_min_mps=params.v_min_mps,
+        r1_m=params.r1_m,
+        r2_m=params.r2_m,
+        platoon_gap_s=params.platoon_gap_s,
+        max_platoon_size=params.max_platoon_size,
     )
 
 
