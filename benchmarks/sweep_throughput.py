@@ -4,9 +4,13 @@
 
 Prints runs per minute for each and the ratio (goal: 2 workers >= 1.8x one). The two settings
 alternate and the best time of each is kept, which damps the effect of other load on the machine;
-the ratio is only meaningful when two cores are free. Each run is a real
-single-junction simulation with the threshold policy in its own process; the two sweeps write into
-separate temporary folders, so nothing is reused between them.
+the ratio is only meaningful when two cores are free. Each run is a real single-junction
+simulation with the threshold policy. Each worker is one process that runs its share of the sweep
+one run after another, so a sweep pays the start-up of a worker process (interpreter and imports)
+once per worker, at the same time for all workers: that part of the wall time does not shrink with
+more workers, and weighs most in a sweep of few short runs (raise ``--runs`` or ``--duration-s`` to
+see the scaling of the runs themselves). The two sweeps write into separate temporary folders and
+start their own processes, so nothing is reused between them.
 """
 
 from __future__ import annotations

@@ -3,11 +3,11 @@
 A sweep expands a grid (``{"threshold_s": [0, 10, 20], "d2_m": [500, 1000]}``; any
 :class:`~platoonopt.params.RunParams` key, per-junction thresholds ``threshold_s.J3``, ``controller``
 and controller parameters ``controller.<name>``) into :class:`RunSpec` objects, one per grid point
-and seed. Every grid point is validated before any simulation starts. Each simulation runs in a
-fresh process (libsumo holds one simulation per process), on a local pool or a ``dask.distributed``
-cluster (:mod:`platoonopt.sweep_backends`). With ``out`` given, each run is saved as soon as it
-finishes (:mod:`platoonopt.sweep_store`) and a repeated sweep into the same folder computes only
-the runs that are missing. The result is one table, one row per run.
+and seed. Every grid point is validated before any simulation starts. The simulations run in
+worker processes, one at a time in each (libsumo holds one simulation per process), on a local pool
+or a ``dask.distributed`` cluster (:mod:`platoonopt.sweep_backends`). With ``out`` given, each run
+is saved as soon as it finishes (:mod:`platoonopt.sweep_store`) and a repeated sweep into the same
+folder computes only the runs that are missing. The result is one table, one row per run.
 """
 
 from __future__ import annotations

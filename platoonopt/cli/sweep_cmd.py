@@ -14,10 +14,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "sweep",
         help="run a parameter grid over seeds, in parallel, resumably",
         description=(
-            "Run the cartesian product of --grid values times --seeds seeds, one process per simulation, "
-            "on local processes or a Dask cluster. Each run is saved under OUT/runs/<run_id>/ as it "
-            "finishes; running again with the same --out computes only the missing runs. The table "
-            "(one row per run) is written to OUT/results.parquet and OUT/results.csv."
+            "Run the cartesian product of --grid values times --seeds seeds, in worker processes running "
+            "one simulation at a time, locally or on a Dask cluster. Each run is saved under "
+            "OUT/runs/<run_id>/ as it finishes; running again with the same --out computes only the "
+            "missing runs. The table (one row per run) is written to OUT/results.parquet and "
+            "OUT/results.csv."
         ),
     )
     parser.add_argument(
