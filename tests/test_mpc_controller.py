@@ -173,3 +173,27 @@ def test_same_inputs_same_commands() -> None:
     _, p1 = run(trucks())
     _, p2 = run(trucks())
     assert p1.log == p2.log
+
+
+def test_follower_beyond_reach_joins_late_chases_and_closes_after_the_junction() -> None:
+    # 25 s behind, its leader not allowed to wait: the slot is out of reach, so it chases at V̂f and
+    # closes the rest after the junction with the closing law
+    ctrl, plant = run([Truck("a", "main", 1.0), Truck("b", "ramp", 26.0)], until_s=170.0, v_min_mps=V0)
+    a, b = plant.trucks
+    assert joins(plant) == [("b", "a")]
+    assert ctrl.stats()["late_joins"] >= 1
+    before = [c.speed_mps for t, cmds in plant.log for c in cmds
+              if isinstance(c, SetSpeed) and c.vehicle_id == "b" and t <= b.passed_s]  # fmt: skip
+    after = [c.speed_mps for t, cmds in plant.log for c in cmds
+             if isinstance(c, SetSpeed) and c.vehicle_id == "b" and t > b.passed_s + PERIOD]  # fmt: skip
+    assert before and all(v == pytest.approx(V_CAP) for v in before)
+    assert b.passed_s - a.passed_s > ctrl.platoon_gap_s + 0.5  # it missed its slot
+    assert after and max(after) > V0 + 0.5  # closing on its leader after the junction
+    assert a.max_speed_mps <= V0 + 1e-9
+    assert b.max_speed_mps <= V_CAP + 1e-9
+
+
+def test_without_late_joins_the_same_follower_stays_alone() -> None:
+    ctrl, plant = run([Truck("a", "main", 1.0), Truck("b", "ramp", 26.0)], until_s=170.0, v_min_mps=V0,
+                      late_join_s=0.0)  # fmt: skip
+    assert joins(plant) == [] and ctrl.stats()["late_joins"] == 0

@@ -14,6 +14,7 @@ from platoonopt.controllers.pairing import (
     PairingVehicle,
     build_grid,
     follow_saving_g,
+    late_member_cost_g,
     shared_downstream_m,
     solve_pairing,
 )
@@ -217,3 +218,43 @@ def test_dp_equals_brute_force(detected, branches, routes) -> None:
         # identical routes and states: no order across branches does better than first come, first served
         free = brute_force(grid, ordered, s, ordered_branches, allow_reorder=True)
         assert dp == pytest.approx(free, abs=1e-9)
+
+
+def late_settings(**kw: object) -> PairingSettings:
+    per_m = FUEL.fuel_per_m_g(np.array([V0, LIMITS.v_cap_mps]))
+    base = dict(late_join_s=10.0, v0_mps=V0, v_cap_mps=LIMITS.v_cap_mps,
+                chase_gain_g_per_m=float(per_m[0] - per_m[1]), d2_m=1000.0, downstream_m={})  # fmt: skip
+    base.update(kw)
+    return settings(**base)
+
+
+def test_late_member_cost_is_the_chase_priced_exactly() -> None:
+    s = late_settings()
+    lag = np.array([0.0, 2.0, 5.0, 10.0, 10.5])
+    x = s.v_cap_mps * lag * s.v0_mps / (s.v_cap_mps - s.v0_mps)
+    cost = late_member_cost_g(lag, 3.0, 1000.0, s)
+    expected = 3.0 + (s.eta * s.theta_g_per_m - s.chase_gain_g_per_m) * x
+    assert np.isinf(cost[0]) and np.isinf(cost[-1])  # on time is not late; beyond late_join_s not allowed
+    np.testing.assert_allclose(cost[1:4], expected[1:4], rtol=1e-12)
+    # the chase must end inside the shared stretch unless chasing beyond the platoon is allowed
+    assert np.isinf(late_member_cost_g(np.array([5.0]), 3.0, x[2] - 1.0, s)[0])
+    beyond = late_member_cost_g(np.array([5.0]), 3.0, x[2] - 1.0, late_settings(chase_beyond_platoon=True))
+    shared_part = s.eta * s.theta_g_per_m * (x[2] - 1.0)
+    assert beyond[0] == pytest.approx(3.0 + shared_part - s.chase_gain_g_per_m * x[2])
+
+
+def test_headway_just_beyond_reach_joins_late_by_chasing() -> None:
+    # 20 s apart at D1 = 1000 m: the follower cannot reach its slot; with late joins it chases, and
+    # the plan says by how much it misses the slot (its earliest arrival minus the slot)
+    no_wait = dataclasses.replace(LIMITS, v_min_mps=V0)  # the leader may not slow down
+    vehicles = [
+        PairingVehicle(f"v{i}", arrival_table(1000.0 - V0 * (20.0 - t), V0, no_wait, FUEL), THROUGH)
+        for i, t in enumerate([0.0, 20.0])
+    ]
+    plan = solve_pairing(20.0, vehicles, late_settings())
+    (platoon,) = plan.platoons
+    earliest = 20.0 + vehicles[1].table.earliest_s
+    assert platoon.lag_s(1) == pytest.approx(earliest - platoon.arrival_s[1], abs=1e-9)
+    assert platoon.lag_s(1) > 0
+    without = solve_pairing(20.0, vehicles, settings(d2_m=1000.0, downstream_m={}))
+    assert all(p.lag_s(k) == 0 for p in without.platoons for k in range(len(p.vehicle_ids)))

@@ -6,15 +6,22 @@ coordination zone are paired optimally (:mod:`platoonopt.controllers.pairing`), 
 change its arrival gets a QP speed profile to its planned junction passage
 (:mod:`platoonopt.controllers.qp`), and its first move -- the profile's speed one control period
 ahead -- is commanded. ``JoinPlatoon`` puts each trailing member behind its predecessor in the plan;
-a changed plan sends ``LeavePlatoon``/``JoinPlatoon``. After the junction speed commands are released
-and the executor's CACC closes the platoon.
+a changed plan sends ``LeavePlatoon``/``JoinPlatoon``. A trailing member the pairing lets join late
+(it cannot reach its slot; see ``late_join_s`` in :mod:`~platoonopt.controllers.pairing`) chases at
+V̂f instead of following a QP profile. After the junction every trailing member closes on its
+predecessor with the same law as the threshold rule (:mod:`platoonopt.controllers.closing`) until it
+is platooned; other vehicles' speed commands are released there.
 
-Planning deceleration. SUMO burns no fuel below its coasting deceleration, and the executor's
-``setSpeed`` reaches a commanded speed within one SUMO step, so a planned deceleration a is driven as
-a·control_period/step in one step. Planned decelerations are therefore kept at 90 % of the gentlest
-coasting threshold over [v_min, V̂f], scaled by step/period: the vehicle then always drives on the
-fuel polynomial, where the QP's surrogate holds (see :mod:`platoonopt.controllers.nlp` for what the
-exact model would do with hard braking allowed).
+Planning deceleration. SUMO burns no fuel below its coasting deceleration, and ``setSpeed``-like
+commands reach a commanded speed within one SUMO step, so a planned deceleration a is driven as
+a·control_period/step. Gentle decelerations (90 % of the gentlest coasting threshold over
+[v_min, V̂f], scaled by step/period) stay on the fuel polynomial, where the QP's surrogate holds;
+with ``hard_braking`` (the default) the pairing prices the cheaper of the gentle and the hard
+(up to decel, fuel cut) maneuver at every arrival time and the QP may brake at decel. Gentle
+braking alone needs about 700 m to slow a truck from V̂f to V0 (HBEFA3/HDV_D_EU6), which leaves a
+follower little room to catch up; measured on ``single-junction`` (D2 = 1000 m, seed 0) hard
+braking cut total fuel by about 600 g. Re-planning stops ``hold_s`` before the junction: there the
+terminal speed dominates and the QP is often infeasible.
 
 Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
 :class:`~platoonopt.controllers.threshold.ThresholdController` runs alongside on the same
@@ -42,7 +49,8 @@ from platoonopt.controllers.base import (
     VehicleState,
     register_controller,
 )
-from platoonopt.controllers.maneuver import ManeuverLimits, arrival_table
+from platoonopt.controllers.closing import close_step
+from platoonopt.controllers.maneuver import ManeuverLimits, arrival_table, envelope
 from platoonopt.controllers.pairing import InfeasiblePairing, PairingSettings, PairingVehicle, solve_pairing
 from platoonopt.controllers.qp import FuelSurrogate, ProfileLimits, SpeedProfileQP
 from platoonopt.controllers.threshold import ThresholdController
@@ -75,6 +83,12 @@ class MpcController:
         threshold_s: threshold r of the fallback rule (``None``: each junction's own).
         anchor_window_s: how long a vehicle past the junction can still be joined by planned members.
         keep_bonus_g: pairing credit (g) for keeping a link already commanded (hysteresis).
+        late_join_s: largest lag (s) behind its slot at which a member may join by chasing (0: off).
+        closing_time_s: time constant of closing the spacing after the junction.
+        hard_braking: plan decelerations up to the trucks' decel (SUMO counts no fuel below the
+            coasting cut) besides the gentle ones on the fuel polynomial; False keeps only the gentle.
+        hold_s: planned time to the junction below which a commanded vehicle keeps its command
+            instead of being re-planned (a profile that short is dominated by the terminal speed).
     """
 
     name = "mpc"
@@ -90,6 +104,11 @@ class MpcController:
         threshold_s: float | None = None,
         anchor_window_s: float = 10.0,
         keep_bonus_g: float = 5.0,
+        late_join_s: float = 10.0,
+        closing_time_s: float = 5.0,
+        hard_braking: bool = True,
+        hold_s: float = 4.0,
+        chase_beyond_platoon: bool = False,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -102,6 +121,11 @@ class MpcController:
         self.grid_step_s = check_range("grid_step_s", grid_step_s, 0.01, 5.0)
         self.anchor_window_s = check_range("anchor_window_s", anchor_window_s, 0, 600)
         self.keep_bonus_g = check_range("keep_bonus_g", keep_bonus_g, 0, 1e6)
+        self.hard_braking = bool(hard_braking)
+        self.hold_s = check_range("hold_s", hold_s, 0, 60)
+        self.chase_beyond_platoon = bool(chase_beyond_platoon)
+        self.late_join_s = check_range("late_join_s", late_join_s, 0, 600)
+        self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
         self._ctx: ControlContext | None = None
 
@@ -113,16 +137,21 @@ class MpcController:
         fuel = context.fuel_model or FuelModel.from_sumo(_DEFAULTS.cav_emission_class)
         self._fuel = fuel
         v_min = min(self.v_min_mps, context.v0_mps)
-        self.planning_decel_mps2 = planning_decel_mps2(fuel, context, v_min)
+        self.gentle_decel_mps2 = planning_decel_mps2(fuel, context, v_min)
+        self.planning_decel_mps2 = context.decel_mps2 if self.hard_braking else self.gentle_decel_mps2
         # the pairing's windows use 90 % of the acceleration, leaving the jerk-limited QP some slack
-        self._maneuver = ManeuverLimits(v_min, context.v_cap_mps, 0.9 * context.accel_mps2,
-                                        0.9 * self.planning_decel_mps2, context.v0_mps)  # fmt: skip
+        self._maneuvers = tuple(
+            ManeuverLimits(v_min, context.v_cap_mps, 0.9 * context.accel_mps2, 0.9 * decel, context.v0_mps)
+            for decel in dict.fromkeys((self.gentle_decel_mps2, self.planning_decel_mps2))
+        )
         limits = ProfileLimits(
             v_min, context.v_cap_mps, context.accel_mps2, self.planning_decel_mps2, self.jerk_mps3
         )
         self.surrogate = FuelSurrogate.fit(fuel, limits)
         self._qp = SpeedProfileQP(self.surrogate, limits, self.n_steps)
         theta = fuel.theta_g_per_m(context.v0_mps)
+        per_m = fuel.fuel_per_m_g(np.array([context.v0_mps, context.v_cap_mps]))
+        late_s = self.late_join_s if context.v_cap_mps > context.v0_mps else 0.0
         self._settings = {
             j.junction_id: PairingSettings(
                 self.platoon_gap_s,
@@ -133,6 +162,11 @@ class MpcController:
                 dict(j.downstream_m),
                 self.grid_step_s,
                 self.keep_bonus_g,
+                late_s,
+                context.v0_mps,
+                context.v_cap_mps,
+                float(per_m[0] - per_m[1]),
+                self.chase_beyond_platoon,
             )  # fmt: skip
             for j in context.junctions
         }
@@ -144,7 +178,10 @@ class MpcController:
         self._speed_set: set[str] = set()
         self._fb_join: dict[str, str | None] = {}
         self._plan_pred: dict[str, str | None] = {}
-        self._counts = dict(decisions=0, pairings=0, pairing_failures=0, solves=0, failures=0, fallbacks=0)
+        self._chasing: set[str] = set()  # late members chasing their predecessor at V̂f
+        self._closing: dict[str, tuple[str, bool]] = {}  # follower past its junction -> (junction, seen zone)
+        self._counts = dict(decisions=0, pairings=0, pairing_failures=0, solves=0, failures=0, fallbacks=0,
+                            late_joins=0)  # fmt: skip
         self._latency_s: list[float] = []
         self._qp_s: list[float] = []
 
@@ -164,9 +201,11 @@ class MpcController:
         for passage in sorted(observation.passages, key=lambda p: (p.time_s, p.vehicle_id)):
             self._on_passage(passage.vehicle_id, passage.junction_id, passage.time_s, commands)
         for vid in observation.exited:
-            for store in (self._routes, self._detected, self._joined, self._fb_join, self._plan_pred):
+            for store in (self._routes, self._detected, self._joined, self._fb_join, self._plan_pred,
+                          self._closing):  # fmt: skip
                 store.pop(vid, None)
             self._speed_set.discard(vid)
+            self._chasing.discard(vid)
             self._qp.forget(vid)
         for info in ctx.junctions:
             zone = sorted(
@@ -176,6 +215,8 @@ class MpcController:
             )  # fmt: skip
             if zone:
                 self._plan_junction(info.junction_id, zone, observation.time_s, fb_commands, commands)
+        for vid in sorted(self._closing):
+            self._close(vid, observation, commands)
         self._counts["decisions"] += 1
         self._latency_s.append(time.perf_counter() - start)
         return commands
@@ -202,9 +243,38 @@ class MpcController:
         pred = self._joined.get(vid)
         ahead = last.members_ahead + 1 if last is not None and pred == last.vehicle_id else 0
         self._passed[jid] = _Passed(vid, time_s, self._routes.get(vid, ()), ahead)
-        if vid in self._speed_set:
+        self._chasing.discard(vid)
+        if pred is not None:
+            self._closing[vid] = (jid, False)  # it closes on its predecessor from here on
+        elif vid in self._speed_set:
             commands.append(ReleaseSpeed(vid))
             self._speed_set.discard(vid)
+
+    def _close(self, vid: str, obs: Observation, out: list[Command]) -> None:
+        ctx = self._context()
+        state = obs.vehicles.get(vid)
+        pred = self._joined.get(vid)
+        if state is None:
+            return
+        if state.dist_to_junction_m is not None:  # in the next coordination zone: its pairing decides
+            del self._closing[vid]
+            return
+        jid, seen = self._closing[vid]
+        if state.cruise_junction_id == jid and state.dist_past_junction_m is not None:
+            self._closing[vid] = (jid, True)
+        elif not seen:
+            return  # inside the junction itself, between the zones: keep the last command
+        step = close_step(state, obs.vehicles.get(pred) if pred else None, jid, self.platoon_gap_s,
+                          self.closing_time_s, ctx)  # fmt: skip
+        if step.action == "hold":
+            out.append(SetSpeed(vid, step.speed_mps))
+            self._speed_set.add(vid)
+            return
+        del self._closing[vid]
+        self._release(vid, out)
+        if step.action == "leave" and pred is not None:
+            out.append(LeavePlatoon(vid))
+            self._joined.pop(vid, None)
 
     def _plan_junction(
         self, jid: str, zone: list[VehicleState], now_s: float, fb: list[Command], out: list[Command]
@@ -213,8 +283,8 @@ class MpcController:
         vehicles, tables = [], {}
         d1_m = ctx.junction(jid).d1_m
         for s in zone:
-            table = arrival_table(max(s.dist_to_junction_m, 0.0), min(max(s.speed_mps, 0.0), ctx.v_cap_mps),
-                                  self._maneuver, self._fuel)  # fmt: skip
+            dist, speed = max(s.dist_to_junction_m, 0.0), min(max(s.speed_mps, 0.0), ctx.v_cap_mps)
+            table = envelope(*(arrival_table(dist, speed, m, self._fuel) for m in self._maneuvers))
             tables[s.vehicle_id] = table
             vehicles.append(
                 PairingVehicle(
@@ -259,6 +329,20 @@ class MpcController:
                     self._release(vid, out)
                     self._set_membership(vid, None, jid, out)
                     continue
+                # A member that cannot reach its slot chases and closes after the junction; once
+                # chasing it keeps chasing behind the same predecessor (re-planning a chaser from V̂f
+                # would flip between a chase and a slot it only just reaches).
+                chasing = vid in self._chasing and self._joined.get(vid) == pred
+                if platoon.lag_s(k) > 0 or chasing:
+                    self._counts["late_joins"] += 0 if chasing else 1
+                    self._chasing.add(vid)
+                    out.append(SetSpeed(vid, ctx.v_cap_mps))
+                    self._speed_set.add(vid)
+                    self._set_membership(vid, pred, jid, out)
+                    continue
+                self._chasing.discard(vid)
+                if duration < self.hold_s and vid in self._speed_set:
+                    continue  # the last seconds before the junction: hold the command in force
                 self._counts["solves"] += 1
                 speed_now = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
                 profile = self._qp.solve(

@@ -16,6 +16,11 @@ meeting times to minimise the summed ΔF1 + ΔF2 (paper, "Minimizing Fuel Consum
   take any arrival their limits allow (never above V̂f). Without this rule the optimiser would also
   change the cruise speed of lone trucks (with HBEFA3/HDV_D_EU6 fuel per metre falls with speed, so
   every truck would cross the zone at V̂f) - a speed policy, not coordination.
+- Late joins (``late_join_s`` > 0): a trailing member that cannot reach its slot may still join by
+  passing up to ``late_join_s`` after it at its earliest and chasing its predecessor at V̂f after
+  the junction, as the paper's rule does beyond its feasible limit; it is then credited only the
+  shared distance left after the chase (:func:`late_member_cost_g`). A late member's slot stays
+  the train's timing in the DP (its predecessor's slot plus the gap), which is what it chases.
 
 Exactness. The merge is first-in-first-out: vehicles pass the junction in the order of their
 uncoordinated arrival (the order the paper's threshold rule also uses). Vehicles on one branch
@@ -39,7 +44,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from platoonopt.controllers.maneuver import ArrivalTable
-from platoonopt.errors import check_range
+from platoonopt.errors import ConfigError, check_range
 
 
 class InfeasiblePairing(RuntimeError):
@@ -59,6 +64,11 @@ class PairingSettings:
         downstream_m: edge id after the merge -> distance (m) of its start from the junction.
         grid_step_s: target time resolution of meeting times (made to divide ``gap_s``).
         keep_bonus_g: cost credit for keeping a link a vehicle is already committed to.
+        late_join_s: largest lag (s) behind its slot at which a trailing member may still join by
+            chasing (0: members must meet their slot). See :func:`late_member_cost_g`.
+        v0_mps, v_cap_mps: cruise speed and V̂f, used to price late joins.
+        chase_gain_g_per_m: fuel per metre at V0 minus that at V̂f (constant speed), what chasing
+            saves per metre driven (negative where fuel per metre rises with speed).
     """
 
     gap_s: float
@@ -69,6 +79,11 @@ class PairingSettings:
     downstream_m: Mapping[str, float] = field(default_factory=dict)
     grid_step_s: float = 0.1
     keep_bonus_g: float = 0.0
+    late_join_s: float = 0.0
+    v0_mps: float = 0.0
+    v_cap_mps: float = 0.0
+    chase_gain_g_per_m: float = 0.0
+    chase_beyond_platoon: bool = False
 
     def __post_init__(self) -> None:
         check_range("gap_s", self.gap_s, 0, None)
@@ -77,6 +92,10 @@ class PairingSettings:
         check_range("theta_g_per_m", self.theta_g_per_m, 0, None)
         check_range("d2_m", self.d2_m, 0, None)
         check_range("grid_step_s", self.grid_step_s, 0, None, lo_open=True)
+        check_range("late_join_s", self.late_join_s, 0, None)
+        if self.late_join_s > 0 and not 0 < self.v0_mps < self.v_cap_mps:
+            raise ConfigError("v_cap_mps", f"late joins need 0 < v0_mps < v_cap_mps, got {self.v0_mps:g}, "
+                                           f"{self.v_cap_mps:g}")  # fmt: skip
 
     @property
     def gap_steps(self) -> int:
@@ -119,6 +138,11 @@ class PlannedPlatoon:
     delta_f1_g: tuple[float, ...]
     delta_f2_g: tuple[float, ...]
     anchored: bool = False
+    late_s: tuple[float, ...] = ()
+
+    def lag_s(self, k: int) -> float:
+        """How long (s) member ``k`` passes after its slot (> 0: it joins by chasing after the junction)."""
+        return self.late_s[k] if self.late_s else 0.0
 
 
 @dataclass(frozen=True)
@@ -167,6 +191,40 @@ def shared_downstream_m(
     return min(later) if later else float("inf")
 
 
+def chase_distance_m(lag_s: np.ndarray | float, settings: PairingSettings) -> np.ndarray:
+    """Distance (m) after the junction a member ``lag_s`` behind its slot drives to close the lag.
+
+    It closes the spatial shortfall lag·V0 at V̂f on a predecessor at V0.
+    """
+    v0, cap = settings.v0_mps, settings.v_cap_mps
+    return cap * np.asarray(lag_s, dtype=float) * v0 / (cap - v0)
+
+
+def late_member_cost_g(
+    lag_s: np.ndarray, delta_f1_earliest_g: float, shared_m: float, settings: PairingSettings
+) -> np.ndarray:
+    """Cost (g) of a trailing member passing ``lag_s`` after its slot and chasing after the junction.
+
+    The member takes its earliest arrival (``delta_f1_earliest_g``), then chases at V̂f over the
+    catch distance x (:func:`chase_distance_m`), which it does not spend platooned: it gives back
+    η·θ·x of the ΔF2 the pairing credits for ``shared_m`` and gains ``chase_gain_g_per_m``·x. This
+    is the paper's rule for headways beyond its feasible limit (chase at V̂f) priced with the
+    platooning it still achieves downstream; +inf where x reaches ``shared_m`` (no platoon) or the
+    lag exceeds ``late_join_s``.
+    """
+    lag = np.asarray(lag_s, dtype=float)
+    x = chase_distance_m(lag, settings)
+    cost = (
+        delta_f1_earliest_g
+        + settings.eta * settings.theta_g_per_m * np.minimum(x, shared_m)
+        - settings.chase_gain_g_per_m * np.minimum(x, settings.d2_m)
+    )
+    ok = (lag > 0) & (lag <= settings.late_join_s)
+    if not settings.chase_beyond_platoon:
+        ok &= x < shared_m
+    return np.where(ok, cost, np.inf)
+
+
 def follow_saving_g(leader_route: Sequence[str], route: Sequence[str], settings: PairingSettings) -> float:
     """ΔF2 (g, <= 0) of a member platooning behind a predecessor with ``leader_route``."""
     shared = min(settings.d2_m, shared_downstream_m(leader_route, route, settings.downstream_m))
@@ -191,6 +249,7 @@ class PairingGrid:
     gap_steps: int
     anchored: bool = False
     bonus: np.ndarray | None = None
+    earliest_s: np.ndarray | None = None  # absolute earliest passage of each vehicle
 
 
 def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: PairingSettings) -> PairingGrid:
@@ -227,8 +286,16 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         lead[i] = np.where(rel >= v.table.baseline_duration_s - step / 2, member[i], np.inf)
     follow = np.zeros(n)
     bonus = np.zeros(n)
+    earliest = np.array([v.passed_at_s if v.table is None else now_s + v.table.earliest_s for v in ordered])
     for i in range(1, n):
         follow[i] = follow_saving_g(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+        if settings.late_join_s > 0 and ordered[i].table is not None:
+            shared = min(settings.d2_m, shared_downstream_m(ordered[i - 1].route_edges,
+                                                            ordered[i].route_edges, settings.downstream_m))
+            f1_earliest = float(ordered[i].table.delta_fuel_g(ordered[i].table.earliest_s))
+            late = late_member_cost_g(earliest[i] - times, f1_earliest, shared, settings)
+            late[times >= earliest[i] - step / 2] = np.inf
+            member[i] = np.minimum(member[i], late)
         if ordered[i].committed_to is not None and ordered[i].committed_to == ordered[i - 1].vehicle_id:
             bonus[i] = settings.keep_bonus_g
             follow[i] -= settings.keep_bonus_g
@@ -244,6 +311,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         gap_steps,
         bool(anchors),
         bonus,
+        earliest,
     )
 
 
@@ -319,9 +387,11 @@ def solve_pairing(
     platoons = []
     f1_total = f2_total = 0.0
     for first, size, lead_t in blocks:
-        ids, times, f1, f2 = [], [], [], []
+        ids, times, f1, f2, late = [], [], [], [], []
         for k in range(size):
             i, t = first + k, lead_t + k * grid.gap_steps
+            lag = float(grid.earliest_s[i] - grid.times_s[t]) if k > 0 else 0.0
+            late.append(lag if lag > settings.step_s / 2 else 0.0)
             cost = grid.single[i, t] if size == 1 else (grid.lead[i, t] if k == 0 else grid.member[i, t])
             ids.append(grid.vehicle_ids[i])
             times.append(float(grid.times_s[t]))
@@ -330,6 +400,7 @@ def solve_pairing(
         f1_total += sum(f1)
         f2_total += sum(f2)
         platoons.append(
-            PlannedPlatoon(tuple(ids), tuple(times), tuple(f1), tuple(f2), grid.anchored and first == 0)
+            PlannedPlatoon(tuple(ids), tuple(times), tuple(f1), tuple(f2), grid.anchored and first == 0,
+                           tuple(late))  # fmt: skip
         )
     return PairingResult(tuple(platoons), f1_total, f2_total, settings.step_s)

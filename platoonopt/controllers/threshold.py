@@ -45,6 +45,7 @@ from platoonopt.controllers.base import (
     VehicleState,
     register_controller,
 )
+from platoonopt.controllers.closing import close_step
 from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS
 from platoonopt.profile import catch_up_profile, catch_up_status, speed_command_mps
@@ -216,30 +217,14 @@ class ThresholdController:
             plan.after_junction = plan.seen_cruising = True
         elif not plan.seen_cruising:
             return  # between the zones (inside the junction itself): keep the last command
-        if state.platooned or not cruising:
-            self._finish(plan, commands)
+        step = close_step(state, obs.vehicles.get(plan.predecessor_id), plan.junction_id, self._gap_s,
+                          self.closing_time_s, ctx)  # fmt: skip
+        if step.action == "hold":
+            commands.append(SetSpeed(plan.vehicle_id, step.speed_mps))
             return
-        pred = obs.vehicles.get(plan.predecessor_id)
-        if pred is None or pred.cruise_junction_id != plan.junction_id or pred.dist_past_junction_m is None:
-            self._finish(plan, commands)
-            return
-        spacing_m = pred.dist_past_junction_m - (state.dist_past_junction_m or 0.0)
-        if spacing_m <= 0:  # it ended up ahead of the vehicle it was to follow
-            self._finish(plan, commands)
+        self._finish(plan, commands)
+        if step.action == "leave":  # it ended up ahead of the vehicle it was to follow
             commands.append(LeavePlatoon(plan.vehicle_id))
-            return
-        desired_m = self._gap_s * pred.speed_mps
-        speed = pred.speed_mps + (spacing_m - desired_m) / self.closing_time_s
-        # Never brake to open the spacing (the CACC follower keeps its own time gap once switched) and
-        # never ask for a drop faster than decel over one period: SUMO enforces a lowered maximum
-        # speed at emergency deceleration, and braking below the coasting cut throws the truck's
-        # kinetic energy away.
-        speed = max(
-            speed,
-            min(state.speed_mps, pred.speed_mps),
-            state.speed_mps - ctx.decel_mps2 * ctx.control_period_s,
-        )
-        commands.append(SetSpeed(plan.vehicle_id, min(max(speed, 0.0), ctx.v_cap_mps)))
 
     def _approach_speed(self, plan: _Plan, state: VehicleState, now_s: float) -> float:
         """Re-plan the catch-up from the measured state; hold what covers the profile's next period.
