@@ -258,3 +258,22 @@ def test_headway_just_beyond_reach_joins_late_by_chasing() -> None:
     assert platoon.lag_s(1) > 0
     without = solve_pairing(20.0, vehicles, settings(d2_m=1000.0, downstream_m={}))
     assert all(p.lag_s(k) == 0 for p in without.platoons for k in range(len(p.vehicle_ids)))
+
+
+def test_no_platoon_with_a_vehicle_sharing_no_road_after_the_junction() -> None:
+    # even where speeding up alone saves fuel (HDV: the c0 time term), a follower whose route leaves
+    # its predecessor's at the junction is never made its platoon member
+    apart = ("b", "m1")
+    assert shared_downstream_m(THROUGH, apart, DOWNSTREAM) == 0.0
+    vehicles = vehicles_at(5.0, [0.0, 5.0], 1000.0, [THROUGH, apart])
+    result = solve_pairing(5.0, vehicles, settings(eta=0.0))
+    assert all(len(p.vehicle_ids) == 1 for p in result.platoons)
+    together = solve_pairing(5.0, vehicles_at(5.0, [0.0, 5.0], 1000.0), settings(eta=0.0))
+    assert [len(p.vehicle_ids) for p in together.platoons] == [2]
+
+
+def test_a_vehicle_leaving_before_the_junction_shares_nothing() -> None:
+    leaves = ("a", "off_before")  # known route that reaches no edge after the junction
+    assert shared_downstream_m(THROUGH, leaves, DOWNSTREAM) == 0.0
+    assert shared_downstream_m(leaves, THROUGH, DOWNSTREAM) == 0.0
+    assert shared_downstream_m(leaves, THROUGH, {}) == float("inf")  # nothing known downstream

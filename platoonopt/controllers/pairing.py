@@ -9,7 +9,7 @@ meeting times to minimise the summed ΔF1 + ΔF2 (paper, "Minimizing Fuel Consum
 - ΔF2 of every trailing member is -η·θ·s, θ = full fuel rate at V0 / V0 (the paper's ΔF2 = -ηθD2),
   where s is the distance it really shares with its predecessor after the junction, capped at D2:
   a truck leaving at the next off-ramp saves only up to there (route-aware; departs from the paper,
-  which always counts D2).
+  which always counts D2). A vehicle never follows one it shares no road with after the junction.
 - A platoon passes the junction as a train: member k at T + k·gap_s. At most ``max_platoon_size``.
 - Roles: a vehicle changes its arrival only to form a platoon. A singleton keeps its uncoordinated
   arrival; a platoon leader may be delayed (slowed, never below v_min) but not hastened; followers
@@ -172,13 +172,18 @@ def shared_downstream_m(
     """Distance (m) after the junction over which two routes run on the same edges.
 
     The shared stretch ends where one route leaves the other: at the start of the first edge not
-    common to both. Unknown routes (no edge after the junction known) count as running together
-    indefinitely (the caller caps the result at D2).
+    common to both. A vehicle whose route reaches none of the known edges after the junction
+    (it leaves before the junction) shares nothing. Unknown routes (empty), or no known edges at
+    all, count as running together indefinitely (the caller caps the result at D2).
     """
+    if not route_a or not route_b:
+        return float("inf")
     a = route_after_junction(route_a, downstream_m)
     b = route_after_junction(route_b, downstream_m)
+    if not downstream_m:
+        return float("inf")  # nothing known after the junction: no reason to assume they part
     if not a or not b:
-        return float("inf")
+        return 0.0  # one of them leaves before (or at) the junction
     common = 0
     while common < len(a) and common < len(b) and a[common] == b[common]:
         common += 1
@@ -289,9 +294,12 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
     earliest = np.array([v.passed_at_s if v.table is None else now_s + v.table.earliest_s for v in ordered])
     for i in range(1, n):
         follow[i] = follow_saving_g(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+        shared = min(settings.d2_m, shared_downstream_m(ordered[i - 1].route_edges,
+                                                        ordered[i].route_edges, settings.downstream_m))
+        if shared <= 0:  # no common road after the junction: i cannot platoon behind i - 1
+            member[i] = np.inf
+            continue
         if settings.late_join_s > 0 and ordered[i].table is not None:
-            shared = min(settings.d2_m, shared_downstream_m(ordered[i - 1].route_edges,
-                                                            ordered[i].route_edges, settings.downstream_m))
             f1_earliest = float(ordered[i].table.delta_fuel_g(ordered[i].table.earliest_s))
             late = late_member_cost_g(earliest[i] - times, f1_earliest, shared, settings)
             late[times >= earliest[i] - step / 2] = np.inf
