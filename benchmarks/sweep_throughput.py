@@ -54,8 +54,10 @@ def timed_sweep(workers: int, runs: int, duration_s: float, out: Path) -> tuple[
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=8, help="runs in the sweep (default 8)")
-    parser.add_argument("--duration-s", type=float, default=300.0, help="simulated s per run (default 300)")
+    parser.add_argument("--runs", type=int, default=16, help="runs in the sweep (default 16)")
+    parser.add_argument(
+        "--duration-s", type=float, default=1800.0, help="simulated s per run (default 1800)"
+    )
     parser.add_argument(
         "--repeat", type=int, default=2, help="alternating repetitions; best kept (default 2)"
     )

@@ -197,3 +197,17 @@ def test_without_late_joins_the_same_follower_stays_alone() -> None:
     ctrl, plant = run([Truck("a", "main", 1.0), Truck("b", "ramp", 26.0)], until_s=170.0, v_min_mps=V0,
                       late_join_s=0.0)  # fmt: skip
     assert joins(plant) == [] and ctrl.stats()["late_joins"] == 0
+
+
+def test_a_commanded_vehicle_leaving_the_zone_without_passing_the_junction_is_released() -> None:
+    # b is commanded while catching up; then it takes an off-ramp inside the zone: no passage, no
+    # zone, so its command must not outlive the zone
+    ctrl, plant = run([Truck("a", "main", 1.0), Truck("b", "ramp", 7.0)], until_s=30.0)
+    assert any(isinstance(c, SetSpeed) and c.vehicle_id == "b" for _, cmds in plant.log for c in cmds)
+    a, b = plant.trucks
+    states = {
+        "a": VehicleState("a", V0, 0.0, "e", "J1", D1 - a.pos_m),
+        "b": VehicleState("b", b.speed_mps, 0.0, "off_ramp"),
+    }
+    commands = ctrl.decide(Observation(plant.time_s + PERIOD, (), (), states))
+    assert ReleaseSpeed("b") in commands
