@@ -20,8 +20,9 @@ with ``hard_braking`` (the default) the pairing prices the cheaper of the gentle
 (up to decel, fuel cut) maneuver at every arrival time and the QP may brake at decel. Gentle
 braking alone needs about 700 m to slow a truck from V̂f to V0 (HBEFA3/HDV_D_EU6), which leaves a
 follower little room to catch up; measured on ``single-junction`` (D2 = 1000 m, seed 0) hard
-braking cut total fuel by 565 g (60 140 -> 59 575 g) and QP failures from 115 to 1. Re-planning stops ``hold_s`` before the junction: there the
-terminal speed dominates and the QP is often infeasible.
+braking cut total fuel by 565 g (60 140 -> 59 575 g) and QP failures from 115 to 1.
+Re-planning stops ``hold_s`` before the junction: there the terminal speed dominates and the QP is
+often infeasible.
 
 Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
 :class:`~platoonopt.controllers.threshold.ThresholdController` runs alongside on the same
