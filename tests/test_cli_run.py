@@ -106,6 +106,9 @@ def test_threshold_option_sets_every_junction(capsys: pytest.CaptureFixture[str]
         (["--threshold-s", "-1"], "--threshold-s"),
         (["--controller", "nonesuch"], "controller"),
         (["--set", "oops"], "--set"),
+        (["--controller", "mpc", "--param", "late_jon_s=3"], "--param"),
+        (["--controller", "mpc", "--param", "late_join_s=-3"], "late_join_s"),
+        (["--controller", "mpc", "--param", "late_join_s"], "--param"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(
@@ -116,3 +119,13 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and field in err and "Traceback" not in err
     assert not out_dir.exists()
+
+
+def test_controller_parameters_reach_the_controller(capsys: pytest.CaptureFixture[str]) -> None:
+    # the same run with late joins on and off: the parameter changes what the MPC does
+    base = ["run", "single-junction", "--set", "duration_s=300", "--controller", "mpc", "--json", "--quiet"]
+    fuel = []
+    for value in ("0", "20"):
+        assert main([*base, "--param", f"late_join_s={value}"]) == 0
+        fuel.append(json.loads(capsys.readouterr().out)["total_fuel_g"])
+    assert fuel[0] != fuel[1]

@@ -61,6 +61,14 @@ def register(subparsers: Any) -> None:
     )
     options.add_set_option(parser)
     parser.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        dest="controller_params",
+        help="keyword argument of the controller (repeatable), e.g. late_join_s=10 for mpc",
+    )
+    parser.add_argument(
         "--seed", type=options.seed, default=0, help="seed of the demand and of SUMO (default 0)"
     )
     parser.add_argument("--out", type=Path, default=None, metavar="DIR", help="save the result tables here")
@@ -89,9 +97,11 @@ def run(args: argparse.Namespace) -> int:
         for jid in scenario.junction_ids:
             overrides[f"threshold_s.{jid}"] = r
     scenario = scenario.with_overrides(overrides)
+    controller_params = _controller_params(args.controller, args.controller_params)
     result = run_scenario(
         scenario,
         args.controller,
+        controller_params=controller_params or None,
         seed=args.seed,
         baseline=args.baseline,
         progress=not args.quiet,
@@ -128,3 +138,22 @@ def format_summary(scenario: str, controller: str, seed: int, summary: dict[str,
             text = fmt.format(value)
         lines.append(f"  {label:<{width}}  {text}")
     return "\n".join(lines)
+
+
+def _controller_params(controller: str, items: list[str]) -> dict[str, object]:
+    """``KEY=VALUE`` items as controller keyword arguments, checked by building the controller once."""
+    from platoonopt.controllers.base import make_controller
+    from platoonopt.sweep import parse_literal
+
+    params: dict[str, object] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise ConfigError("--param", f"expected KEY=VALUE, got {item!r}")
+        params[key.strip()] = parse_literal(value.strip())
+    if params:
+        try:
+            make_controller(controller, **params)
+        except TypeError as exc:
+            raise ConfigError("--param", f"{controller}: bad controller parameters: {exc}") from None
+    return params
