@@ -320,3 +320,18 @@ def test_same_inputs_give_the_same_commands():
 
     assert trace() == trace()
     assert math.isfinite(sum(c.speed_mps for step in trace() for c in step if isinstance(c, SetSpeed)))
+
+
+def test_a_follower_leaving_the_zone_without_passing_the_junction_is_released():
+    # b follows a, then takes an off-ramp inside the coordination zone: no passage, no zone left,
+    # so its catch-up command must not follow it to its destination
+    c = ThresholdController()
+    c.reset(context())
+    c.decide(Observation(0.0, detections=(detect("a", 0.0),), vehicles={"a": approaching("a", D1)}))
+    out = c.decide(Observation(5.0, detections=(detect("b", 5.0),),
+                               vehicles={"a": approaching("a", D1 - 5 * V0), "b": approaching("b", D1)}))
+    assert of_type(out, SetSpeed)
+    out = c.decide(Observation(30.0, vehicles={"a": approaching("a", D1 - 30 * V0),
+                                               "b": VehicleState("b", V0, 0.0, "off_ramp")}))
+    assert out == [ReleaseSpeed("b")]
+    assert c.active_plans == {}

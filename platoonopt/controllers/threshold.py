@@ -215,6 +215,11 @@ class ThresholdController:
         cruising = state.cruise_junction_id == plan.junction_id and state.dist_past_junction_m is not None
         if cruising:
             plan.after_junction = plan.seen_cruising = True
+        elif not plan.after_junction:
+            # out of the coordination zone without passing the junction (an off-ramp on the way):
+            # the plan is over, and its command must not follow the vehicle to its destination
+            self._finish(plan, commands)
+            return
         elif not plan.seen_cruising:
             return  # between the zones (inside the junction itself): keep the last command
         step = close_step(state, obs.vehicles.get(plan.predecessor_id), plan.junction_id, self._gap_s,
