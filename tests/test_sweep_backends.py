@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+from worker_procs import workers_of
 
 from platoonopt.sweep import plan_sweep, sweep
 from platoonopt.sweep_backends import WorkerProcess, _execute_local, decode, execute, run_isolated
@@ -24,22 +25,6 @@ def _untimed(summary: dict) -> dict:
     """A summary without the entries that measure wall time (they differ between any two executions):
     ``wall_time_s``, ``controller_wall_s``, the controller's ``*latency_ms*`` and ``qp_ms_median``."""
     return {k: v for k, v in summary.items() if not any(word in k for word in ("wall", "latency", "_ms"))}
-
-
-def _workers_of(pid: int) -> list[int]:
-    """Live sweep worker processes started by process ``pid``."""
-    found = []
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            environ = (proc / "environ").read_bytes().split(b"\0")
-            stat = (proc / "stat").read_text().split(") ")[-1].split()
-        except OSError:
-            continue
-        if f"PLATOONOPT_SWEEP_PARENT={pid}".encode() in environ and stat[0] != "Z":
-            found.append(int(proc.name))
-    return found
 
 
 def _cpu_s(pid: int) -> float:
@@ -80,7 +65,7 @@ def test_a_worker_killed_mid_run_fails_that_run_and_a_fresh_process_runs_the_res
     def kill_first_worker_mid_run() -> None:
         killed = False
         while not stop.is_set():
-            for pid in _workers_of(os.getpid()):
+            for pid in workers_of(os.getpid()):
                 if pid not in seen:
                     seen.append(pid)
                 # past its imports (about 1 s of CPU), the process is simulating its first run
@@ -109,7 +94,7 @@ def test_a_worker_killed_mid_run_fails_that_run_and_a_fresh_process_runs_the_res
     ok = table["status"] == "ok"
     assert ok.sum() == 3 and (table.loc[ok, "total_fuel_g"] > 0).all()
     assert len(seen) >= 2  # the runs after the kill ran in another process
-    assert _workers_of(os.getpid()) == []
+    assert workers_of(os.getpid()) == []
     retried = sweep(
         "single-junction",
         {"threshold_s": [0, 5, 10, 15]},
@@ -153,7 +138,7 @@ def test_a_process_is_replaced_after_its_share_of_runs():
     assert all(o.error is None for o in outcomes)
     pids = [o.worker_pid for o in outcomes]
     assert pids[0] == pids[1] != pids[2] == pids[3] != pids[4]
-    assert _workers_of(os.getpid()) == []  # the last one was closed when the sweep ended
+    assert workers_of(os.getpid()) == []  # the last one was closed when the sweep ended
 
 
 def test_stopping_early_stops_every_process_and_their_simulations_clean_up(tmp_path, monkeypatch):
@@ -166,7 +151,7 @@ def test_stopping_early_stops_every_process_and_their_simulations_clean_up(tmp_p
     runs = execute(specs, workers=2)
     spec, outcome = next(runs)
     assert outcome.error is None
-    assert len(_workers_of(os.getpid())) == 2  # the other process is simulating
+    assert len(workers_of(os.getpid())) == 2  # the other process is simulating
     runs.close()
-    assert _workers_of(os.getpid()) == []
+    assert workers_of(os.getpid()) == []
     assert list(scratch.iterdir()) == []

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import pandas as pd
+from worker_procs import workers_of
 
 GRID = ["--grid", "threshold_s=0:21:3"]  # 8 runs
 ARGS = [
@@ -34,22 +35,6 @@ def _finished(runs: Path) -> list[str]:
     return sorted(p.name for p in runs.iterdir() if not p.name.startswith(".") and (p / "run.json").is_file())
 
 
-def _workers_of(pid: int) -> list[int]:
-    """Live sweep worker processes started by the sweep process ``pid``."""
-    found = []
-    for proc in Path("/proc").iterdir():
-        if not proc.name.isdigit():
-            continue
-        try:
-            environ = (proc / "environ").read_bytes().split(b"\0")
-            state = (proc / "stat").read_text().split(") ")[-1].split()[0]
-        except OSError:
-            continue
-        if f"PLATOONOPT_SWEEP_PARENT={pid}".encode() in environ and state != "Z":
-            found.append(int(proc.name))
-    return found
-
-
 def test_killed_sweep_resumes_without_duplicates_or_partial_files(tmp_path):
     out = tmp_path / "out"
     scratch = tmp_path / "scratch"  # the sweep's and its workers' temporary files go here
@@ -68,7 +53,7 @@ def test_killed_sweep_resumes_without_duplicates_or_partial_files(tmp_path):
         assert proc.poll() is None, proc.stderr.read().decode()
         assert time.monotonic() < deadline, "no run finished in time"
         time.sleep(0.05)
-    assert _workers_of(proc.pid), "the sweep should have simulations running when it is killed"
+    assert workers_of(proc.pid), "the sweep should have simulations running when it is killed"
     os.kill(proc.pid, signal.SIGKILL)  # the sweep process only: its workers must notice and stop
     proc.wait()
     proc.stderr.close()
@@ -78,7 +63,7 @@ def test_killed_sweep_resumes_without_duplicates_or_partial_files(tmp_path):
     assert 1 <= len(before) < 8, "the kill should land mid-way"
     assert not (out / "results.parquet").exists()  # the table is written at the end only
     deadline = time.monotonic() + 10
-    while _workers_of(proc.pid):
+    while workers_of(proc.pid):
         assert time.monotonic() < deadline, "orphaned simulations kept running"
         time.sleep(0.1)
     assert _finished(out / "runs") == sorted(before)  # nothing arrived after the kill
