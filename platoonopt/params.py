@@ -203,12 +203,13 @@ def _coerce(key: str, raw: object, current: object) -> object:
         raise ConfigError(key, f"expected a number, got {raw!r}") from None
 
 
-def parse_set_options(items: list[str] | None) -> dict[str, str]:
-    """Turn ``["d1_m=1500", "threshold_s.J3=10"]`` into a mapping; malformed items are errors."""
+def parse_set_options(items: list[str] | None, option: str = "--set") -> dict[str, str]:
+    """Turn ``["d1_m=1500", "threshold_s.J3=10"]`` into a mapping; malformed items are errors
+    naming ``option`` (the command-line option they came from)."""
     out: dict[str, str] = {}
     for item in items or []:
         key, sep, value = item.partition("=")
         if not sep or not key.strip() or not value.strip():
-            raise ConfigError("--set", f"expected key=value, got {item!r}")
+            raise ConfigError(option, f"expected key=value, got {item!r}")
         out[key.strip()] = value.strip()
     return out

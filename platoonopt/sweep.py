@@ -177,7 +177,7 @@ def plan_sweep(
     ``grid`` may be a list of grids: the runs of each, without duplicates. Raises
     :class:`ConfigError` for an unknown key, an out-of-range value or an unknown controller.
     """
-    from platoonopt.controllers.base import make_controller
+    from platoonopt.controllers.base import check_controller_params
     from platoonopt.scenario import load_scenario
 
     scenario_ref = _scenario_ref(scenario)
@@ -206,10 +206,7 @@ def plan_sweep(
             resolved = load_scenario(scenario_ref, merged).params.as_dict()
             ckey = json.dumps([ctl, cparams], sort_keys=True)
             if ckey not in checked_controllers:
-                try:
-                    make_controller(ctl, **cparams)
-                except TypeError as exc:
-                    raise ConfigError(CONTROLLER_KEY, f"{ctl}: bad controller parameters: {exc}") from None
+                check_controller_params(ctl, cparams, CONTROLLER_KEY)
                 checked_controllers.add(ckey)
             typed = {}
             for key in point:

@@ -142,18 +142,11 @@ def format_summary(scenario: str, controller: str, seed: int, summary: dict[str,
 
 def _controller_params(controller: str, items: list[str]) -> dict[str, object]:
     """``KEY=VALUE`` items as controller keyword arguments, checked by building the controller once."""
-    from platoonopt.controllers.base import make_controller
+    from platoonopt.controllers.base import check_controller_params
+    from platoonopt.params import parse_set_options
     from platoonopt.sweep import parse_literal
 
-    params: dict[str, object] = {}
-    for item in items:
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise ConfigError("--param", f"expected KEY=VALUE, got {item!r}")
-        params[key.strip()] = parse_literal(value.strip())
+    params = {k: parse_literal(v) for k, v in parse_set_options(items, "--param").items()}
     if params:
-        try:
-            make_controller(controller, **params)
-        except TypeError as exc:
-            raise ConfigError("--param", f"{controller}: bad controller parameters: {exc}") from None
+        check_controller_params(controller, params, "--param")
     return params

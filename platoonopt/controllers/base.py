@@ -224,6 +224,15 @@ def make_controller(name: str, **params: object) -> Controller:
     return factory(**params)
 
 
+def check_controller_params(name: str, params: Mapping[str, object], field: str = "controller") -> None:
+    """Build ``name`` once with ``params``: an unknown keyword is a :class:`ConfigError` naming
+    ``field``, as is any value the controller's own checks reject."""
+    try:
+        make_controller(name, **params)
+    except TypeError as exc:
+        raise ConfigError(field, f"{name}: bad controller parameters: {exc}") from None
+
+
 def _load_builtin_controllers() -> None:
     # Importing the modules registers their controllers; done lazily so that importing the
     # protocol stays cheap and free of solver imports.
