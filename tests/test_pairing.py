@@ -8,16 +8,9 @@ import itertools
 import numpy as np
 import pytest
 
+from platoonopt.controllers.downstream import follow_saving_g, late_member_cost_g, shared_downstream_m
 from platoonopt.controllers.maneuver import ManeuverLimits, arrival_table
-from platoonopt.controllers.pairing import (
-    PairingSettings,
-    PairingVehicle,
-    build_grid,
-    follow_saving_g,
-    late_member_cost_g,
-    shared_downstream_m,
-    solve_pairing,
-)
+from platoonopt.controllers.pairing import PairingSettings, PairingVehicle, build_grid, solve_pairing
 from platoonopt.fuel import FuelModel
 
 V0 = 13.4112

@@ -11,6 +11,7 @@ from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
     from platoonopt.controllers.pairing import PairingSettings
@@ -76,7 +77,7 @@ def late_member_cost_g(
     x = chase_distance_m(lag, settings)
     cost = (
         delta_f1_earliest_g
-        + settings.eta * settings.theta_g_per_m * np.minimum(x, shared_m)
+        - platoon_saving_g(np.minimum(x, shared_m), settings)
         - settings.chase_gain_g_per_m * np.minimum(x, settings.d2_m)
     )
     ok = (lag > 0) & (lag <= settings.late_join_s)
@@ -85,7 +86,18 @@ def late_member_cost_g(
     return np.where(ok, cost, np.inf)
 
 
+def shared_after_junction_m(
+    leader_route: Sequence[str], route: Sequence[str], settings: PairingSettings
+) -> float:
+    """Distance (m) a member platoons behind a predecessor with ``leader_route``: shared, at most D2."""
+    return min(settings.d2_m, shared_downstream_m(leader_route, route, settings.downstream_m))
+
+
+def platoon_saving_g(shared_m: ArrayLike, settings: PairingSettings) -> np.ndarray | float:
+    """ΔF2 = −η·θ·s (g, <= 0) of platooning over ``shared_m`` (the paper's −η·θ·D2 with s for D2)."""
+    return -settings.eta * settings.theta_g_per_m * shared_m
+
+
 def follow_saving_g(leader_route: Sequence[str], route: Sequence[str], settings: PairingSettings) -> float:
     """ΔF2 (g, <= 0) of a member platooning behind a predecessor with ``leader_route``."""
-    shared = min(settings.d2_m, shared_downstream_m(leader_route, route, settings.downstream_m))
-    return -settings.eta * settings.theta_g_per_m * shared
+    return platoon_saving_g(shared_after_junction_m(leader_route, route, settings), settings)

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from platoonopt.controllers.downstream import follow_saving_g, late_member_cost_g, shared_downstream_m
+from platoonopt.controllers.downstream import late_member_cost_g, platoon_saving_g, shared_after_junction_m
 from platoonopt.controllers.maneuver import ArrivalTable
 from platoonopt.errors import ConfigError, check_range
 
@@ -219,9 +219,8 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
     bonus = np.zeros(n)
     earliest = np.array([v.passed_at_s if v.table is None else now_s + v.table.earliest_s for v in ordered])
     for i in range(1, n):
-        follow[i] = follow_saving_g(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
-        shared = min(settings.d2_m, shared_downstream_m(ordered[i - 1].route_edges,
-                                                        ordered[i].route_edges, settings.downstream_m))
+        shared = shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+        follow[i] = platoon_saving_g(shared, settings)
         if shared <= 0:  # no common road after the junction: i cannot platoon behind i - 1
             member[i] = np.inf
             continue
