@@ -199,7 +199,6 @@ class MpcController:
         for event in observation.detections:
             self._routes[event.vehicle_id] = tuple(event.route_edges)
             self._detected[event.vehicle_id] = event.time_s
-        passed_now = {p.vehicle_id for p in observation.passages}
         for passage in sorted(observation.passages, key=lambda p: (p.time_s, p.vehicle_id)):
             self._on_passage(passage.vehicle_id, passage.junction_id, passage.time_s, commands)
         for vid in observation.exited:
@@ -221,7 +220,7 @@ class MpcController:
             self._close(vid, observation, commands)
         for vid in sorted(self._speed_set - set(self._closing)):
             state = observation.vehicles.get(vid)
-            if state is not None and state.dist_to_junction_m is None and vid not in passed_now:
+            if state is not None and state.dist_to_junction_m is None:
                 # left a coordination zone without passing its junction (an off-ramp on the way)
                 self._release(vid, commands)
                 self._chasing.discard(vid)
