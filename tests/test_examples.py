@@ -21,3 +21,27 @@ def test_example_runs(script: str) -> None:
         assert "optimal threshold r*" in out.stdout
     else:
         assert "platoons formed" in out.stdout and "uncoordinated" in out.stdout
+
+
+def test_fuel_split_adds_up_to_the_comparison(tmp_path: Path) -> None:
+    import importlib.util
+    import json
+
+    out = tmp_path / "cmp"
+    done = subprocess.run(
+        [sys.executable, "-m", "platoonopt", "compare", "single-junction", "--seeds", "1",
+         "--duration-s", "120", "--grid-s", "0,10", "--json", "--quiet", "--out", str(out)],
+        capture_output=True, text=True, timeout=600, check=True,
+    )  # fmt: skip
+    policies = json.loads(done.stdout)["policies"]
+    spec = importlib.util.spec_from_file_location("fuel_split", EXAMPLES / "fuel_split.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    split = module.fuel_split(out)
+    none_g = policies["none"]["total_fuel_g"]
+    # every vehicle of single-junction is a CAV truck: the saving is the comparison's difference
+    assert split.loc["threshold r = 10 s", "saving_g"] == pytest.approx(
+        none_g - policies["threshold_10"]["total_fuel_g"], abs=0.2
+    )
+    assert split.loc["mpc", "saving_g"] == pytest.approx(none_g - policies["mpc"]["total_fuel_g"], abs=0.2)
+    assert (split["platooned_km"] >= 0).all() and (split["eta_credit_g"] >= 0).all()
