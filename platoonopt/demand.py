@@ -23,6 +23,8 @@ from platoonopt.params import RunParams
 
 CAV_TYPE_ID = "cav"
 CACC_TYPE_ID = "cav_cacc"
+#: A CACC follower's equilibrium gap at V0, as a fraction of r2.
+CACC_GAP_FRACTION = 0.9
 BACKGROUND_TYPE_ID = "bg"
 #: Truck length (m): a tractor with a 53 ft semi-trailer.
 TRUCK_LENGTH_M = 16.5
@@ -164,8 +166,10 @@ def vtypes_xml(params: RunParams, speed_limit_mps: float) -> list[str]:
     Trucks: ``speedFactor = v0 / speed limit`` with no deviation and ``sigma = 0``, so an undisturbed
     truck cruises at exactly V0; ``maxSpeed = v_cap_mps`` so no command can exceed V̂f; no lane changes
     for speed gain (a catching-up follower stays behind the leader it targets). The CACC follower type
-    differs only in its car-following model, with a time gap ``tau = r2_m / v0_mps`` (SUMO's CACC keeps
-    a gap of ``tau * v``). Background cars keep SUMO's passenger defaults (``speedDev`` 0.1, seeded).
+    differs only in its car-following model, with a time gap
+    ``tau = CACC_GAP_FRACTION * r2_m / v0_mps`` (SUMO's CACC keeps a gap of ``tau * v``: at V0 that is
+    inside r2 with a margin, so a settled follower counts as platooned however its gap rounds).
+    Background cars keep SUMO's passenger defaults (``speedDev`` 0.1, seeded).
     """
     factor = params.v0_mps / speed_limit_mps
     truck = (
@@ -174,7 +178,7 @@ def vtypes_xml(params: RunParams, speed_limit_mps: float) -> list[str]:
         f'maxSpeed="{params.v_cap_mps!r}" speedFactor="{factor!r}" speedDev="0" sigma="0" '
         f'emissionClass={quoteattr(params.cav_emission_class)} lcSpeedGain="0" guiShape="truck/semitrailer"'
     )
-    tau_s = params.r2_m / params.v0_mps
+    tau_s = CACC_GAP_FRACTION * params.r2_m / params.v0_mps
     return [
         f'    <vType id="{CAV_TYPE_ID}" {truck} carFollowModel="Krauss"/>',
         f'    <vType id="{CACC_TYPE_ID}" {truck} carFollowModel="CACC" tau="{tau_s!r}"/>',

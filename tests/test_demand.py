@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from platoonopt.demand import (
+    CACC_GAP_FRACTION,
     CACC_TYPE_ID,
     CAV_TYPE_ID,
     Flow,
@@ -130,7 +131,8 @@ def test_routes_file_vtypes_give_v0_exactly_and_cacc_gap_r2() -> None:
     assert float(cav["maxSpeed"]) == params.v_cap_mps and float(cav["length"]) == 16.5
     assert float(cav["accel"]) == params.accel_mps2 and float(cav["decel"]) == params.decel_mps2
     assert cav["emissionClass"] == params.cav_emission_class
-    assert cacc["carFollowModel"] == "CACC" and float(cacc["tau"]) * params.v0_mps == pytest.approx(20.0)
+    assert cacc["carFollowModel"] == "CACC"
+    assert float(cacc["tau"]) * params.v0_mps == pytest.approx(CACC_GAP_FRACTION * 20.0)
     assert {k: v for k, v in cacc.items() if k not in ("id", "carFollowModel", "tau")} == {
         k: v for k, v in cav.items() if k not in ("id", "carFollowModel")
     }

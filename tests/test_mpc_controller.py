@@ -12,6 +12,7 @@ from platoonopt.controllers.base import (
     JoinPlatoon,
     JunctionInfo,
     JunctionPassage,
+    LeavePlatoon,
     Observation,
     ReleaseSpeed,
     SetSpeed,
@@ -51,6 +52,7 @@ class Truck:
     target_mps: float | None = None
     passed_s: float | None = None
     max_speed_mps: float = 0.0
+    pred: str | None = None  # the platoon member ahead, as an executor keeps it
 
 
 @dataclass
@@ -87,7 +89,9 @@ class Plant:
                         t.passed_s = self.time_s - over
                         passages.append(JunctionPassage(t.vehicle_id, "J1", t.branch, t.passed_s))
             states = {
-                t.vehicle_id: VehicleState(t.vehicle_id, t.speed_mps, 0.0, "e", "J1", D1 - t.pos_m)
+                t.vehicle_id: VehicleState(
+                    t.vehicle_id, t.speed_mps, 0.0, "e", "J1", D1 - t.pos_m, predecessor_id=t.pred
+                )
                 if t.pos_m < D1
                 else VehicleState(
                     t.vehicle_id,
@@ -96,6 +100,7 @@ class Plant:
                     "m0",
                     cruise_junction_id="J1",
                     dist_past_junction_m=t.pos_m - D1,
+                    predecessor_id=t.pred,
                 )  # fmt: skip
                 for t in self.trucks
                 if t.pos_m >= 0
@@ -110,6 +115,10 @@ class Plant:
                     truck.target_mps = cmd.speed_mps
                 elif isinstance(cmd, ReleaseSpeed):
                     truck.target_mps = None
+                elif isinstance(cmd, JoinPlatoon):
+                    truck.pred = cmd.leader_id
+                elif isinstance(cmd, LeavePlatoon):
+                    truck.pred = None
 
 
 def run(trucks: list[Truck], d2_m: float = 1000.0, until_s: float = 130.0, **kw: object):

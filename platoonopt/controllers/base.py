@@ -84,8 +84,9 @@ class VehicleState:
     (between a detector and its junction); ``cruise_junction_id`` and ``dist_past_junction_m`` while it
     is inside a cruising zone (within D2 after a junction); otherwise they are ``None``.
     ``leader_id``/``leader_gap_m`` are SUMO's vehicle directly ahead on the same lane (bumper to
-    bumper gap), ``platoon_leader_id`` the platoon the executor has it in, and ``platooned`` whether it
-    is a trailing member within r2 of its predecessor right now.
+    bumper gap), ``platoon_leader_id`` the platoon the executor has it in, ``predecessor_id`` the member
+    right ahead of it in that platoon, and ``platooned`` whether it is a trailing member within r2 of
+    its predecessor right now.
     """
 
     vehicle_id: str
@@ -100,6 +101,7 @@ class VehicleState:
     leader_gap_m: float | None = None
     platoon_leader_id: str | None = None
     platooned: bool = False
+    predecessor_id: str | None = None
 
 
 @dataclass(frozen=True)
@@ -151,19 +153,27 @@ class JoinPlatoon:
     """``vehicle_id`` is to platoon behind ``leader_id`` after ``junction_id``.
 
     The executor switches it to the CACC follower type once within r1 of its predecessor, counts it
-    as platooned while within r2, and releases it when the platoon splits.
+    as platooned while within r2, and releases it when the platoon splits. By default a vehicle that
+    is already in a platoon leaves it first (both its links break); with ``with_followers`` only the
+    link in front of it changes: the members behind it come along, in their order and roles.
     """
 
     vehicle_id: str
     leader_id: str
     junction_id: str
+    with_followers: bool = False
 
 
 @dataclass(frozen=True)
 class LeavePlatoon:
-    """Dissolve ``vehicle_id``'s platoon membership (it drives alone again)."""
+    """Dissolve ``vehicle_id``'s platoon membership (it drives alone again).
+
+    With ``with_followers`` only the link in front of it breaks: the members behind it stay behind it,
+    as a platoon it leads.
+    """
 
     vehicle_id: str
+    with_followers: bool = False
 
 
 Command = SetSpeed | ReleaseSpeed | JoinPlatoon | LeavePlatoon

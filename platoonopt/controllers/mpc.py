@@ -196,6 +196,7 @@ class MpcController:
             elif isinstance(cmd, LeavePlatoon):
                 self._fb_join[cmd.vehicle_id] = None
         commands: list[Command] = []
+        self._sync_links(observation)
         for event in observation.detections:
             self._routes[event.vehicle_id] = tuple(event.route_edges)
             self._detected[event.vehicle_id] = event.time_s
@@ -244,6 +245,16 @@ class MpcController:
         if self._ctx is None:
             raise RuntimeError("MpcController.reset(context) must be called before decide()")
         return self._ctx
+
+    def _sync_links(self, obs: Observation) -> None:
+        """Take the links as the executor keeps them (it splits platoons itself, or refuses a join)."""
+        for vid in sorted(self._joined):
+            state = obs.vehicles.get(vid)
+            if state is not None and state.predecessor_id != self._joined[vid]:
+                if state.predecessor_id is None:
+                    del self._joined[vid]
+                else:
+                    self._joined[vid] = state.predecessor_id
 
     def _on_passage(self, vid: str, jid: str, time_s: float, commands: list[Command]) -> None:
         last = self._passed.get(jid)
@@ -387,11 +398,12 @@ class MpcController:
         current = self._joined.get(vid)
         if current == pred:
             return
-        if current is not None:
-            out.append(LeavePlatoon(vid))
+        # only the link in front of vid changes: members planned behind it keep their links
+        if current is not None and pred is None:
+            out.append(LeavePlatoon(vid, with_followers=True))
             del self._joined[vid]
         if pred is not None:
-            out.append(JoinPlatoon(vid, pred, jid))
+            out.append(JoinPlatoon(vid, pred, jid, with_followers=True))
             self._joined[vid] = pred
 
 

@@ -65,10 +65,10 @@ class CommandApplier:
                 if cmd.vehicle_id in alive:
                     self.release(t, cmd.vehicle_id)
             elif isinstance(cmd, JoinPlatoon):
-                platoons.join(t, cmd.vehicle_id, cmd.leader_id, cmd.junction_id, alive)
+                platoons.join(t, cmd.vehicle_id, cmd.leader_id, cmd.junction_id, alive, cmd.with_followers)
             elif isinstance(cmd, LeavePlatoon):
                 if cmd.vehicle_id in alive:
-                    platoons.leave(t, cmd.vehicle_id)
+                    platoons.leave(t, cmd.vehicle_id, with_followers=cmd.with_followers)
             else:
                 raise ConfigError("controller", f"{source!r} returned an unknown command {cmd!r}")
 

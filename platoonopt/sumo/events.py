@@ -6,7 +6,8 @@ junction), ``left_zone`` (it left a coordination zone without crossing, e.g. by 
 ``cacc_switch`` (follower switched to the CACC type; ``value`` = gap, m), ``platooned`` (first time
 within r2 of its predecessor; ``value`` = gap), ``release`` (follower handed back to its own type),
 ``split`` (a platoon broke in two at this member), ``dissolved`` (a platoon ran out of followers),
-``leave`` and ``exit`` (a member left the network).
+``merged`` (a platoon's leader joined another platoon with its followers; ``other_id`` = its new
+predecessor), ``leave`` and ``exit`` (a member left the platoon or the network).
 """
 
 from __future__ import annotations

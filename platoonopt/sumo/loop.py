@@ -266,6 +266,6 @@ class ClosedLoop:
         if commands:
             self.commands.apply(t, commands, self.cav_routes, getattr(self.controller, "name", "controller"))
 
-    def _platoon_info(self, v: str) -> tuple[str | None, bool, bool]:
+    def _platoon_info(self, v: str) -> tuple[str | None, bool, bool, str | None]:
         pm = self.platoons
-        return pm.platoon_leader(v), pm.is_platooned(v), pm.in_platoon(v)
+        return pm.platoon_leader(v), pm.is_platooned(v), pm.in_platoon(v), pm.predecessor(v)

@@ -28,7 +28,7 @@ class VehicleStates(Mapping[str, VehicleState]):
         ids: tuple[str, ...],
         zones: ZoneMap,
         r1_m: float,
-        platoon_info: Callable[[str], tuple[str | None, bool, bool]],
+        platoon_info: Callable[[str], tuple[str | None, bool, bool, str | None]],
         time_s: float,
     ) -> None:
         self._conn = conn
@@ -36,7 +36,8 @@ class VehicleStates(Mapping[str, VehicleState]):
         self._index = frozenset(ids)
         self._zones = zones
         self._r1_m = r1_m
-        self._platoon_info = platoon_info  # vehicle -> (platoon leader id, platooned, in a platoon)
+        # vehicle -> (platoon leader id, platooned, in a platoon, predecessor)
+        self._platoon_info = platoon_info
         self._cache: dict[str, VehicleState] = {}
         self._live = True
         self.time_s = time_s
@@ -72,7 +73,7 @@ class VehicleStates(Mapping[str, VehicleState]):
         edge = conn.road_id(v)
         pos = conn.lane_position_m(v)
         loc = self._zones.locate(edge, pos)
-        leader_of_platoon, platooned, in_platoon = self._platoon_info(v)
+        leader_of_platoon, platooned, in_platoon, predecessor = self._platoon_info(v)
         leader_id: str | None = None
         gap: float | None = None
         if in_platoon or loc.junction_id is not None:
@@ -92,6 +93,7 @@ class VehicleStates(Mapping[str, VehicleState]):
             leader_gap_m=gap,
             platoon_leader_id=leader_of_platoon,
             platooned=platooned,
+            predecessor_id=predecessor,
         )
 
 

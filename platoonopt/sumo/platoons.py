@@ -2,16 +2,16 @@
 
 A platoon is an ordered list of vehicle ids, leader first; every other member follows the member
 before it (its *predecessor*). A controller's ``JoinPlatoon(f, leader)`` puts ``f`` right behind
-``leader`` (starting a platoon if ``leader`` is alone). Each step, for every follower:
+``leader`` (starting a platoon if ``leader`` is alone); ``f`` leaves the platoon it was in, unless
+the command says ``with_followers``: then the members behind ``f`` move with it and keep their roles,
+so a re-planned link never disturbs the links behind it. Each step, for every follower:
 
 * ``JOINING`` -> ``FOLLOWER`` when SUMO's leader of ``f`` (``vehicle.getLeader``) is its predecessor
   and the gap is at most ``r1_m``: any speed command on ``f`` is released, ``f`` is switched to the CACC
-  follower vType, and its desired speed is raised to V0 + ``CACC_CLOSING_MARGIN_MPS`` (at most V̂f),
-  so that SUMO's CACC model closes the gap (the paper's catch-up stage within r1) and then keeps its
-  time gap behind the predecessor. A vType switch alone would keep the truck's desired speed V0, and
-  a follower at V0 behind a leader at V0 never closes in; closing at V̂f instead overshoots and
-  brakes below SUMO's coasting cut, which throws the kinetic energy away (measured on
-  single-junction: about 250 g of raw fuel per 900 s run).
+  follower vType, and from then on its desired speed follows
+  :func:`~platoonopt.sumo.cacc.cacc_desired_speed_mps` (the paper's catch-up stage within r1: it
+  closes the gap in proportion to it, keeps up with a faster predecessor, never exceeds V̂f), so that
+  SUMO's CACC model closes the gap and then keeps its time gap behind the predecessor.
 * a ``FOLLOWER`` is *platooned* while that gap is at most ``r2_m`` (the fuel ledger then applies η).
 * the link behind the predecessor breaks -- and ``f`` is released (vType back to the CAV type) --
   when the routes diverge (the edge after ``f``'s current edge differs from the edge the predecessor
@@ -30,10 +30,8 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 from platoonopt.sumo.backend import SumoConnection
+from platoonopt.sumo.cacc import cacc_desired_speed_mps
 from platoonopt.sumo.events import EventLog
-
-#: Speed (m/s) above V0 at which a CACC follower closes the gap to its predecessor.
-CACC_CLOSING_MARGIN_MPS = 1.0
 
 
 class Role(enum.Enum):
@@ -71,6 +69,8 @@ class _Member:
     platooned: bool = False
     gap_m: float | None = None
     platooned_m: float = 0.0
+    lane_limit_mps: float = 0.0  # a CACC follower's lane speed limit (its desired speed = factor × this)
+    desired_mps: float = 0.0  # a CACC follower's desired speed
     last_platoon_id: int | None = None
     last_role: Role = Role.ALONE
 
@@ -149,21 +149,40 @@ class PlatoonManager:
 
     # ---------------------------------------------------------------- commands
     def join(
-        self, t: float, follower: str, leader: str, junction_id: str, alive: Mapping[str, object]
+        self,
+        t: float,
+        follower: str,
+        leader: str,
+        junction_id: str,
+        alive: Mapping[str, object],
+        with_followers: bool = False,
     ) -> bool:
-        """Put ``follower`` right behind ``leader``; returns whether the assignment was made."""
+        """Put ``follower`` right behind ``leader``; returns whether the assignment was made.
+
+        A ``follower`` already in a platoon leaves it first; ``with_followers`` moves it together with
+        the members behind it instead (only the link in front of it changes).
+        """
         if follower == leader or follower not in alive or leader not in alive:
             why = "same vehicle" if follower == leader else "vehicle not in the network"
             self.events.add(t, "join_refused", follower, junction_id=junction_id, other_id=leader, detail=why)
             return False
         if self.predecessor(follower) == leader:
             return True  # already there
-        lm = self.member(leader)
+        lm, fm = self.member(leader), self.member(follower)
+        moving = [follower]
+        if with_followers and fm.platoon is not None:
+            moving = fm.platoon.members[fm.platoon.members.index(follower) :]
         refusal = None
-        if lm.platoon is not None and follower in lm.platoon.members:
+        if lm.platoon is not None and leader in moving:
+            refusal = "behind it in its own platoon"
+        elif lm.platoon is not None and follower in lm.platoon.members and not with_followers:
             refusal = "already in that platoon"
-        elif lm.platoon is not None and len(lm.platoon.members) >= self.max_size:
-            refusal = "platoon full"
+        else:
+            staying = len(lm.platoon.members) if lm.platoon is not None else 1
+            if lm.platoon is not None and lm.platoon is fm.platoon:
+                staying -= len(moving)
+            if staying + len(moving) > self.max_size:
+                refusal = "platoon full"
         if refusal is not None:
             self.events.add(
                 t,
@@ -171,11 +190,19 @@ class PlatoonManager:
                 follower,
                 junction_id=junction_id,
                 other_id=leader,
-                platoon_id=lm.platoon.platoon_id,
+                platoon_id=lm.platoon.platoon_id if lm.platoon is not None else None,
                 detail=refusal,
             )
             return False
-        if self.in_platoon(follower):
+        if with_followers:
+            self._detach(t, follower, "rejoin")
+            tail = fm.platoon
+            if tail is not None:  # it leads the moving members now: that platoon merges into the new one
+                self._active.remove(tail)
+                tail.ended_s = t
+                self.events.add(t, "merged", follower, junction_id=junction_id, other_id=leader,
+                                platoon_id=tail.platoon_id)  # fmt: skip
+        elif self.in_platoon(follower):
             self.leave(t, follower, reason="rejoin")
         if lm.platoon is None:
             platoon = Platoon(len(self.platoons), junction_id, [leader], created_s=t)
@@ -184,18 +211,35 @@ class PlatoonManager:
             self._set_role(leader, platoon, Role.LEADER)
         platoon = lm.platoon
         assert platoon is not None
-        platoon.members.insert(platoon.members.index(leader) + 1, follower)
+        at = platoon.members.index(leader) + 1
+        platoon.members[at:at] = moving
         platoon.max_members = max(platoon.max_members, len(platoon.members))
         self._set_role(follower, platoon, Role.JOINING)
+        for member in moving[1:]:
+            self.member(member).platoon = platoon
+            self.member(member).last_platoon_id = platoon.platoon_id
         self.events.add(
             t, "join", follower, junction_id=junction_id, other_id=leader, platoon_id=platoon.platoon_id
         )
         return True
 
-    def leave(self, t: float, vehicle_id: str, reason: str = "leave", gone: bool = False) -> None:
-        """Take ``vehicle_id`` out of its platoon (both its links break)."""
+    def leave(
+        self,
+        t: float,
+        vehicle_id: str,
+        reason: str = "leave",
+        gone: bool = False,
+        with_followers: bool = False,
+    ) -> None:
+        """Take ``vehicle_id`` out of its platoon (both its links break).
+
+        With ``with_followers`` only the link in front of it breaks: it leads the members behind it.
+        """
         m = self._members.get(vehicle_id)
         if m is None or m.platoon is None:
+            return
+        if with_followers:
+            self._detach(t, vehicle_id, reason)
             return
         platoon = m.platoon
         i = platoon.members.index(vehicle_id)
@@ -216,6 +260,16 @@ class PlatoonManager:
         self._set_role(vehicle_id, None, Role.ALONE)
         m.platooned = False
         m.gap_m = None
+
+    def _detach(self, t: float, vehicle_id: str, reason: str) -> None:
+        """Break the link in front of ``vehicle_id`` (if any); the members behind it stay with it."""
+        m = self.member(vehicle_id)
+        if m.platoon is None:
+            return
+        i = m.platoon.members.index(vehicle_id)
+        if i > 0:
+            self._split(t, m.platoon, i, reason)
+            m.gap_m = None
 
     def on_exit(self, t: float, vehicle_id: str) -> None:
         """``vehicle_id`` left the network."""
@@ -244,6 +298,8 @@ class PlatoonManager:
                     m.lost_since_s = None
                     if m.role is Role.JOINING:
                         self._switch_to_cacc(t, f, platoon, gap)
+                    elif m.role is Role.FOLLOWER:
+                        self._keep_up(f, m, pred, gap)
                     now = m.role is Role.FOLLOWER and gap <= self.r2_m
                 else:
                     now = False
@@ -287,10 +343,12 @@ class PlatoonManager:
         self._release_speed(t, f)
         if not self._set_type(f, self.cacc_type_id):
             return False
-        limit = self.conn.vehicle.getAllowedSpeed(f)
-        closing_mps = min(self.v_cap_mps, self._cav_speed_factor * limit + CACC_CLOSING_MARGIN_MPS)
-        self.conn.vehicle.setSpeedFactor(f, closing_mps / limit)
-        self.member(f).role = Role.FOLLOWER
+        m = self.member(f)
+        # SUMO's allowed speed includes the vehicle's speed factor
+        m.lane_limit_mps = self.conn.vehicle.getAllowedSpeed(f) / self.conn.vehicle.getSpeedFactor(f)
+        m.desired_mps = 0.0
+        self._keep_up(f, m, self.predecessor(f), gap_m)
+        m.role = Role.FOLLOWER
         self.cacc_switches += 1
         self.events.add(
             t,
@@ -302,6 +360,15 @@ class PlatoonManager:
             value=gap_m,
         )
         return True
+
+    def _keep_up(self, f: str, m: _Member, pred: str | None, gap_m: float) -> None:
+        """Set a CACC follower's desired speed (only when it moves by more than 0.1 m/s)."""
+        pred_mps = self.conn.speed_mps(pred) if pred is not None else 0.0
+        v0_mps = self._cav_speed_factor * m.lane_limit_mps
+        want = cacc_desired_speed_mps(v0_mps, pred_mps, gap_m, self.r2_m, self.v_cap_mps)
+        if abs(want - m.desired_mps) > 0.1:
+            self.conn.vehicle.setSpeedFactor(f, want / m.lane_limit_mps)
+            m.desired_mps = want
 
     def _set_type(self, vehicle_id: str, type_id: str) -> bool:
         try:
