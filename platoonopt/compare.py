@@ -93,6 +93,11 @@ class ComparisonResult:
         return {k: _plain(v) for k, v in rows.iloc[0].items()}
 
     @property
+    def best_at_grid_top(self) -> bool:
+        """Whether the best threshold is the grid's largest (a larger r may do better still)."""
+        return len(self.threshold_grid_s) > 1 and self.best_threshold_s == max(self.threshold_grid_s)
+
+    @property
     def analytic_within_one_grid_step(self) -> bool:
         """Whether r* lies between the grid neighbours of the best threshold (open past the grid ends)."""
         grid = list(self.threshold_grid_s)
@@ -111,6 +116,7 @@ class ComparisonResult:
                 "seeds": list(self.seeds),
                 "threshold_grid_s": list(self.threshold_grid_s),
                 "best_threshold_s": self.best_threshold_s,
+                "best_threshold_at_grid_top": self.best_at_grid_top,
                 "analytic_threshold_s": self.analytic_threshold_s,
                 "analytic_within_one_grid_step": self.analytic_within_one_grid_step,
                 "clairvoyant_bound_g": self.clairvoyant_bound_g,

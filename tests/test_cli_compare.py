@@ -43,6 +43,7 @@ def test_json_maps_every_policy_to_fuel_and_saving(saved) -> None:
         assert isinstance(row["saving_vs_none_pct"], float)
     assert data["policies"]["none"]["saving_vs_none_pct"] == 0.0
     assert data["best_threshold_s"] in (0.0, 5.0)
+    assert data["best_threshold_at_grid_top"] == (data["best_threshold_s"] == 5.0)
     assert data["analytic_threshold_s"] > 0 and data["clairvoyant_bound_g"] > 0
     assert data["inputs"]["params"]["duration_s"] == 200.0
     assert data["inputs"]["threshold_grid_s"] == [0.0, 5.0] and data["seeds"] == [0]
@@ -62,6 +63,8 @@ def test_out_holds_tables_and_json_and_a_rerun_reuses_the_runs(saved) -> None:
     assert table == ["none", "threshold_0", "threshold_5", "threshold_best", "threshold_r*", "mpc"]
     assert any(ln.startswith("clairvoyant bound:") for ln in lines)
     assert any(ln.startswith("best threshold on the grid:") for ln in lines)
+    warned = any("the best threshold is the grid's largest" in ln for ln in lines)
+    assert warned == (data["best_threshold_s"] == 5.0)
 
 
 @pytest.mark.parametrize(

@@ -145,6 +145,8 @@ def test_within_one_grid_step_reads_the_grid_neighbours(result) -> None:
     assert not dataclasses.replace(at, analytic_threshold_s=15.1).analytic_within_one_grid_step
     edge = dataclasses.replace(res, threshold_grid_s=grid, best_threshold_s=20.0, analytic_threshold_s=40.0)
     assert edge.analytic_within_one_grid_step
+    assert edge.best_at_grid_top and not at.best_at_grid_top
+    assert edge.to_json_dict()["best_threshold_at_grid_top"] is True
 
 
 def test_route_file_gives_every_vehicle_its_edges(tmp_path) -> None:

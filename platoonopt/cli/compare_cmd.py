@@ -175,6 +175,11 @@ def format_table(result: Any) -> str:
         f"mpc is {mpc_gap:+.0f} g from it, threshold_best {best_gap:+.0f} g",
         f"best threshold on the grid: {result.best_threshold_s:g} s; analytic r* ({a['variant']}, "
         f"{a['case']}): {result.analytic_threshold_s:.2f} s; within one grid step: {agree}",
+        *(
+            ["the best threshold is the grid's largest: a larger r may save more (widen --grid-s)"]
+            if result.best_at_grid_top
+            else []
+        ),
         "saving_% compares total fuel over the window; done_sav_% only the trips completed under every "
         "policy (a fixed window charges policies that move vehicles faster for the extra distance)",
     ]

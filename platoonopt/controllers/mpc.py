@@ -25,12 +25,18 @@ Re-planning stops ``hold_s`` before the junction: there the terminal speed domin
 often infeasible.
 
 Late joins. Since a CACC follower closes its gap within r1 in proportion to it
-(:mod:`platoonopt.sumo.cacc`), joining late pays over longer lags: ``late_join_s`` and
+(:mod:`platoonopt.sumo.cacc`), joining late pays over long lags: ``late_join_s`` and
 ``anchor_window_s`` (how long after its passage a vehicle can still be the predecessor of planned
-members) default to 30 s. Measured with ``platoonopt run ... --controller mpc`` over seeds 0-2
-(600 s of demand plus drain), mean total fuel with (anchor, late) = (10 s, 20 s) -> (30 s, 30 s):
-single-junction D2 = 5000 m 166 399 -> 164 852 g, i210 353 408 -> 350 831 g; D2 = 1000 m
-75 261 -> 75 332 g.
+members) default to 60 s. Measured with ``platoonopt run ... --controller mpc`` over seeds 0-2
+(600 s of demand plus drain), mean total fuel (g) for (anchor, late) =
+
+=====================  ===========  ===========  ===========  ===========
+case                   (10, 20) s   (30, 30) s   (45, 45) s   (60, 60) s
+=====================  ===========  ===========  ===========  ===========
+single-junction 1 km   75 261       75 332       75 268       75 308
+single-junction 5 km   166 399      164 852      165 170      164 850
+i210                   353 408      350 831      350 202      349 949
+=====================  ===========  ===========  ===========  ===========
 
 Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
 :class:`~platoonopt.controllers.threshold.ThresholdController` runs alongside on the same
@@ -111,9 +117,9 @@ class MpcController:
         jerk_mps3: float = 1.0,
         grid_step_s: float = 0.1,
         threshold_s: float | None = None,
-        anchor_window_s: float = 30.0,
+        anchor_window_s: float = 60.0,
         keep_bonus_g: float = 5.0,
-        late_join_s: float = 30.0,
+        late_join_s: float = 60.0,
         closing_time_s: float = 5.0,
         hard_braking: bool = True,
         hold_s: float = 4.0,
