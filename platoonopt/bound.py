@@ -15,8 +15,12 @@ profiles outside the maneuver family (e.g. gliding below the coasting cut), η c
 by the executor's ledger, or traffic interactions can put a simulated policy below it; compare
 reports the distance to it either way.
 
+Late joins (``late_join_s``, as in the MPC): a trailing member may pass up to that long after its
+slot and chase its predecessor after the junction, priced by the same model the MPC plans with, so
+the bound is the hindsight optimum of the MPC's own model.
+
 Independent clusters: sorted by detection, the vehicles split wherever the next earliest arrival
-lies beyond every earlier latest arrival plus (max_platoon_size − 1)·gap; no platoon and no FIFO
+lies beyond every earlier latest arrival plus (max_platoon_size − 1)·gap + late_join_s; no platoon and no FIFO
 constraint spans such a split, so solving clusters separately is exact and keeps the grids small.
 """
 
@@ -83,19 +87,35 @@ def clairvoyant_bound(
     platoon_gap_s: float,
     max_platoon_size: int,
     grid_step_s: float = 0.1,
+    late_join_s: float = 0.0,
 ) -> BoundResult:
     """Optimal pairing in hindsight over ``detections`` (columns as :func:`detections_from_events`;
-    ``speed_mps`` and ``route_edges`` optional: V0 and "shares all of D2" when absent)."""
+    ``speed_mps`` and ``route_edges`` optional: V0 and "shares all of D2" when absent).
+
+    ``late_join_s`` lets a trailing member join up to that long after its slot by chasing, priced as
+    in the MPC's pairing (:func:`platoonopt.controllers.downstream.late_member_cost_g`).
+    """
     hard = ManeuverLimits(v_min_mps, v_cap_mps, accel_mps2, decel_mps2, v0_mps)
     gentle = ManeuverLimits(v_min_mps, v_cap_mps, accel_mps2, min(gentle_decel_mps2, decel_mps2), v0_mps)
     theta = fuel_model.theta_g_per_m(v0_mps)
+    per_m = fuel_model.fuel_per_m_g(np.array([v0_mps, v_cap_mps]))
     per_junction, members = [], []
     f1_total = f2_total = 0.0
     for info in junctions:
         rows = detections[detections["junction_id"] == info.junction_id].sort_values(["time_s", "vehicle_id"])
         downstream = dict(info.downstream_m)
         settings = PairingSettings(
-            platoon_gap_s, max_platoon_size, eta, theta, info.d2_m, downstream, grid_step_s
+            platoon_gap_s,
+            max_platoon_size,
+            eta,
+            theta,
+            info.d2_m,
+            downstream,
+            grid_step_s,
+            late_join_s=late_join_s if v_cap_mps > v0_mps else 0.0,
+            v0_mps=v0_mps,
+            v_cap_mps=v_cap_mps,
+            chase_gain_g_per_m=float(per_m[0] - per_m[1]),
         )
         vehicles = []
         for row in rows.itertuples(index=False):
@@ -109,7 +129,7 @@ def clairvoyant_bound(
             vehicles.append((float(row.time_s), PairingVehicle(str(row.vehicle_id), table, route)))
         f1 = f2 = 0.0
         count = 0
-        for cluster in _clusters(vehicles, (max_platoon_size - 1) * platoon_gap_s):
+        for cluster in _clusters(vehicles, (max_platoon_size - 1) * platoon_gap_s + settings.late_join_s):
             now = cluster[0][0]
             shifted = [
                 PairingVehicle(v.vehicle_id, _shift(v.table, t - now), v.route_edges, order_s=t)

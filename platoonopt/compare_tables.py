@@ -160,7 +160,7 @@ def bound_frame(
     and the gentle deceleration the MPC plans with; fuel bound = F_none + min(ΔF1 + ΔF2).
     """
     from platoonopt.bound import clairvoyant_bound, detections_from_events
-    from platoonopt.controllers.mpc import planning_decel_mps2
+    from platoonopt.controllers.mpc import DEFAULT_LATE_JOIN_S, planning_decel_mps2
     from platoonopt.scenario import build_scenario
     from platoonopt.sumo.executor import control_context
 
@@ -182,6 +182,7 @@ def bound_frame(
                 accel_mps2=p.accel_mps2, decel_mps2=p.decel_mps2,
                 gentle_decel_mps2=planning_decel_mps2(fuel_model, ctx, v_min), eta=p.eta,
                 platoon_gap_s=p.platoon_gap_s, max_platoon_size=p.max_platoon_size,
+                late_join_s=DEFAULT_LATE_JOIN_S,
             )  # fmt: skip
             none_g = float(none_rows.loc[seed, "total_fuel_g"])
             platoons = int(res.junctions["platoons"].sum()) if len(res.junctions) else 0

@@ -26,7 +26,7 @@ def log(times: list[float], junction: str = "J1") -> pd.DataFrame:
     )  # fmt: skip
 
 
-def direct(times: list[float]) -> float:
+def direct(times: list[float], late_join_s: float = 0.0) -> float:
     """The same pairing solved as one problem from the first detection."""
     gentle = ManeuverLimits(V_MIN, V_CAP, 0.5, 0.1, V0)
     hard = ManeuverLimits(V_MIN, V_CAP, 0.5, 1.0, V0)
@@ -37,7 +37,9 @@ def direct(times: list[float]) -> float:
         table = type(table)(table.duration_s + t - now, table.fuel_g, table.cruise_speed_mps,
                             table.baseline_duration_s + t - now, table.baseline_fuel_g)  # fmt: skip
         vehicles.append(PairingVehicle(f"v{i}", table))
-    s = PairingSettings(1.0, 10, 0.1, FUEL.theta_g_per_m(V0), 1000.0)
+    per_m = FUEL.fuel_per_m_g([V0, V_CAP])
+    s = PairingSettings(1.0, 10, 0.1, FUEL.theta_g_per_m(V0), 1000.0, late_join_s=late_join_s, v0_mps=V0,
+                        v_cap_mps=V_CAP, chase_gain_g_per_m=float(per_m[0] - per_m[1]))  # fmt: skip
     return solve_pairing(now, vehicles, s).delta_g
 
 
@@ -54,6 +56,18 @@ def test_far_apart_groups_are_solved_separately_and_exactly() -> None:
     bound = clairvoyant_bound(log(a + b), [J1], FUEL, **KW)
     assert bound.delta_g == pytest.approx(direct(a) + direct(b), abs=1e-9)
     assert int(bound.junctions.loc[0, "platoons"]) == 2
+
+
+def test_late_joins_reach_followers_beyond_the_meeting_limit_as_in_the_mpc() -> None:
+    # 40 s apart: too far to meet at the junction (and a separate cluster without late joins), but a
+    # late join 60 s allows: one cluster, the same pairing as the MPC's model solved in one piece
+    times = [0.0, 40.0]
+    alone = clairvoyant_bound(log(times), [J1], FUEL, **KW)
+    late = clairvoyant_bound(log(times), [J1], FUEL, **KW, late_join_s=60.0)
+    assert int(alone.junctions.loc[0, "platoons"]) == 0
+    assert int(late.junctions.loc[0, "platoons"]) == 1
+    assert late.delta_g == pytest.approx(direct(times, late_join_s=60.0), abs=1e-9)
+    assert late.delta_g < alone.delta_g
 
 
 def test_detections_are_read_from_the_event_log() -> None:

@@ -73,6 +73,8 @@ from platoonopt.errors import check_range
 from platoonopt.params import BOUNDS, RunParams
 
 _DEFAULTS = RunParams()
+#: Default ``late_join_s`` (s); the clairvoyant bound of a comparison prices late joins with it too.
+DEFAULT_LATE_JOIN_S = 60.0
 
 
 @dataclass
@@ -119,7 +121,7 @@ class MpcController:
         threshold_s: float | None = None,
         anchor_window_s: float = 60.0,
         keep_bonus_g: float = 5.0,
-        late_join_s: float = 60.0,
+        late_join_s: float = DEFAULT_LATE_JOIN_S,
         closing_time_s: float = 5.0,
         hard_braking: bool = True,
         hold_s: float = 4.0,
