@@ -88,12 +88,14 @@ def clairvoyant_bound(
     max_platoon_size: int,
     grid_step_s: float = 0.1,
     late_join_s: float = 0.0,
+    chase_beyond_platoon: bool = False,
 ) -> BoundResult:
     """Optimal pairing in hindsight over ``detections`` (columns as :func:`detections_from_events`;
     ``speed_mps`` and ``route_edges`` optional: V0 and "shares all of D2" when absent).
 
     ``late_join_s`` lets a trailing member join up to that long after its slot by chasing, priced as
-    in the MPC's pairing (:func:`platoonopt.controllers.downstream.late_member_cost_g`).
+    in the MPC's pairing (:func:`platoonopt.controllers.downstream.late_member_cost_g`), also past
+    the end of the shared road with ``chase_beyond_platoon``.
     """
     hard = ManeuverLimits(v_min_mps, v_cap_mps, accel_mps2, decel_mps2, v0_mps)
     gentle = ManeuverLimits(v_min_mps, v_cap_mps, accel_mps2, min(gentle_decel_mps2, decel_mps2), v0_mps)
@@ -116,6 +118,7 @@ def clairvoyant_bound(
             v0_mps=v0_mps,
             v_cap_mps=v_cap_mps,
             chase_gain_g_per_m=float(per_m[0] - per_m[1]),
+            chase_beyond_platoon=chase_beyond_platoon,
         )
         vehicles = []
         for row in rows.itertuples(index=False):

@@ -160,12 +160,13 @@ def bound_frame(
     and the gentle deceleration the MPC plans with; fuel bound = F_none + min(ΔF1 + ΔF2).
     """
     from platoonopt.bound import clairvoyant_bound, detections_from_events
-    from platoonopt.controllers.mpc import DEFAULT_LATE_JOIN_S, planning_decel_mps2
+    from platoonopt.controllers.mpc import MpcController, planning_decel_mps2
     from platoonopt.scenario import build_scenario
     from platoonopt.sumo.executor import control_context
 
     p = scenario.params
     v_min = min(p.v_min_mps, p.v0_mps)
+    mpc = MpcController()  # the bound prices late joins as the MPC's defaults do
     rows = []
     counts = dict.fromkeys(scenario.junction_ids, 0)
     with tempfile.TemporaryDirectory(prefix="platoonopt-compare-build-") as tmp:
@@ -182,7 +183,7 @@ def bound_frame(
                 accel_mps2=p.accel_mps2, decel_mps2=p.decel_mps2,
                 gentle_decel_mps2=planning_decel_mps2(fuel_model, ctx, v_min), eta=p.eta,
                 platoon_gap_s=p.platoon_gap_s, max_platoon_size=p.max_platoon_size,
-                late_join_s=DEFAULT_LATE_JOIN_S,
+                late_join_s=mpc.late_join_s, chase_beyond_platoon=mpc.chase_beyond_platoon,
             )  # fmt: skip
             none_g = float(none_rows.loc[seed, "total_fuel_g"])
             platoons = int(res.junctions["platoons"].sum()) if len(res.junctions) else 0

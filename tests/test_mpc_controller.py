@@ -220,3 +220,26 @@ def test_a_commanded_vehicle_leaving_the_zone_without_passing_the_junction_is_re
     }
     commands = ctrl.decide(Observation(plant.time_s + PERIOD, (), (), states))
     assert ReleaseSpeed("b") in commands
+
+
+def _split_run(split: bool) -> str | None:
+    # a and b form a platoon of the largest size (2); c comes 23 s behind b. If the executor splits
+    # b from a once they passed, b leads a platoon of one and c may join it late; otherwise it may
+    # not. Returns c's predecessor at the end.
+    ctrl = MpcController(max_platoon_size=2, platoon_gap_s=1.0)
+    ctrl.reset(context())
+    plant = Plant([Truck("a", "main", 1.0), Truck("b", "ramp", 7.0), Truck("c", "main", 30.0)])
+    b, c = plant.trucks[1:]
+    while b.passed_s is None:
+        plant.run(ctrl, plant.time_s + PERIOD)
+    plant.run(ctrl, plant.time_s + PERIOD)
+    assert b.pred == "a"
+    if split:
+        b.pred = None  # as the executor reports it after a split
+    plant.run(ctrl, 200.0)
+    return c.pred
+
+
+def test_the_anchor_s_platoon_size_follows_the_executor_s_links() -> None:
+    assert _split_run(split=True) == "b"
+    assert _split_run(split=False) is None

@@ -27,16 +27,18 @@ often infeasible.
 Late joins. Since a CACC follower closes its gap within r1 in proportion to it
 (:mod:`platoonopt.sumo.cacc`), joining late pays over long lags: ``late_join_s`` and
 ``anchor_window_s`` (how long after its passage a vehicle can still be the predecessor of planned
-members) default to 60 s. Measured with ``platoonopt run ... --controller mpc`` over seeds 0-2
-(600 s of demand plus drain), mean total fuel (g) for (anchor, late) =
+members) default to 60 s, and a late member may chase past the end of the shared road
+(``chase_beyond_platoon``). Measured with ``platoonopt run ... --controller mpc`` over seeds 0-2
+(600 s of demand plus drain), mean total fuel (g):
 
-=====================  ===========  ===========  ===========  ===========
-case                   (10, 20) s   (30, 30) s   (45, 45) s   (60, 60) s
-=====================  ===========  ===========  ===========  ===========
-single-junction 1 km   75 261       75 332       75 268       75 308
-single-junction 5 km   166 399      164 852      165 170      164 850
-i210                   353 408      350 831      350 202      349 949
-=====================  ===========  ===========  ===========  ===========
+======================================  ====================  ====================  =======
+(anchor, late) s, chase beyond platoon  single-junction 1 km  single-junction 5 km  i210
+======================================  ====================  ====================  =======
+(10, 20), no                            75 308                166 104               353 479
+(30, 30), no                            75 092                165 088               350 787
+(60, 60), no                            75 041                164 843               350 194
+(60, 60), yes (the defaults)            75 180                164 843               348 395
+======================================  ====================  ====================  =======
 
 Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
 :class:`~platoonopt.controllers.threshold.ThresholdController` runs alongside on the same
@@ -73,18 +75,15 @@ from platoonopt.errors import check_range
 from platoonopt.params import BOUNDS, RunParams
 
 _DEFAULTS = RunParams()
-#: Default ``late_join_s`` (s); the clairvoyant bound of a comparison prices late joins with it too.
-DEFAULT_LATE_JOIN_S = 60.0
 
 
 @dataclass
 class _Passed:
-    """The last controlled vehicle past a junction, and how many platoon members precede it."""
+    """The last controlled vehicle past a junction."""
 
     vehicle_id: str
     time_s: float
     route_edges: tuple[str, ...]
-    members_ahead: int
 
 
 class MpcController:
@@ -106,6 +105,9 @@ class MpcController:
             coasting cut) besides the gentle ones on the fuel polynomial; False keeps only the gentle.
         hold_s: planned time to the junction below which a commanded vehicle keeps its command
             instead of being re-planned (a profile that short is dominated by the terminal speed).
+        chase_beyond_platoon: let a late member chase past the end of the road it shares with its
+            predecessor (the chase then pays through speed alone, where fuel per metre falls with
+            speed); False requires every late join to end in a platoon.
     """
 
     name = "mpc"
@@ -121,11 +123,11 @@ class MpcController:
         threshold_s: float | None = None,
         anchor_window_s: float = 60.0,
         keep_bonus_g: float = 5.0,
-        late_join_s: float = DEFAULT_LATE_JOIN_S,
+        late_join_s: float = 60.0,
         closing_time_s: float = 5.0,
         hard_braking: bool = True,
         hold_s: float = 4.0,
-        chase_beyond_platoon: bool = False,
+        chase_beyond_platoon: bool = True,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -232,7 +234,7 @@ class MpcController:
                 key=lambda s: s.vehicle_id,
             )  # fmt: skip
             if zone:
-                self._plan_junction(info.junction_id, zone, observation.time_s, fb_commands, commands)
+                self._plan_junction(info.junction_id, zone, observation, fb_commands, commands)
         for vid in sorted(self._closing):
             self._close(vid, observation, commands)
         for vid in sorted(self._speed_set - set(self._closing)):
@@ -273,10 +275,8 @@ class MpcController:
                     self._joined[vid] = state.predecessor_id
 
     def _on_passage(self, vid: str, jid: str, time_s: float, commands: list[Command]) -> None:
-        last = self._passed.get(jid)
         pred = self._joined.get(vid)
-        ahead = last.members_ahead + 1 if last is not None and pred == last.vehicle_id else 0
-        self._passed[jid] = _Passed(vid, time_s, self._routes.get(vid, ()), ahead)
+        self._passed[jid] = _Passed(vid, time_s, self._routes.get(vid, ()))
         self._chasing.discard(vid)
         if pred is not None:
             self._closing[vid] = (jid, False)  # it closes on its predecessor from here on
@@ -311,9 +311,10 @@ class MpcController:
             self._joined.pop(vid, None)
 
     def _plan_junction(
-        self, jid: str, zone: list[VehicleState], now_s: float, fb: list[Command], out: list[Command]
+        self, jid: str, zone: list[VehicleState], obs: Observation, fb: list[Command], out: list[Command]
     ) -> None:
         ctx = self._context()
+        now_s = obs.time_s
         vehicles, tables = [], {}
         d1_m = ctx.junction(jid).d1_m
         for s in zone:
@@ -333,9 +334,8 @@ class MpcController:
             )
         last = self._passed.get(jid)
         if last is not None and now_s - last.time_s <= self.anchor_window_s:
-            vehicles.insert(
-                0, PairingVehicle(last.vehicle_id, None, last.route_edges, last.time_s, last.members_ahead)
-            )
+            ahead = _members_ahead(last.vehicle_id, obs, self.max_platoon_size)
+            vehicles.insert(0, PairingVehicle(last.vehicle_id, None, last.route_edges, last.time_s, ahead))
         self._counts["pairings"] += 1
         try:
             plan = solve_pairing(now_s, vehicles, self._settings[jid])
@@ -421,6 +421,17 @@ class MpcController:
         if pred is not None:
             out.append(JoinPlatoon(vid, pred, jid, with_followers=True))
             self._joined[vid] = pred
+
+
+def _members_ahead(vehicle_id: str, obs: Observation, limit: int) -> int:
+    """How many platoon members drive ahead of ``vehicle_id`` now, following the executor's links."""
+    count, vid = 0, vehicle_id
+    while count < limit:
+        state = obs.vehicles.get(vid)
+        if state is None or state.predecessor_id is None:
+            break
+        count, vid = count + 1, state.predecessor_id
+    return count
 
 
 def planning_decel_mps2(fuel_model: object, context: ControlContext, v_min_mps: float) -> float:
