@@ -25,54 +25,14 @@ switch); every change is written to the :class:`~platoonopt.sumo.events.EventLog
 
 from __future__ import annotations
 
-import enum
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
 
 from platoonopt.sumo.backend import SumoConnection
 from platoonopt.sumo.cacc import cacc_desired_speed_mps
 from platoonopt.sumo.events import EventLog
+from platoonopt.sumo.platoon_records import Member, Platoon, Role, routes_diverged
 
-
-class Role(enum.Enum):
-    ALONE = "alone"
-    LEADER = "leader"
-    JOINING = "joining"  # assigned behind a predecessor, not yet within r1 of it
-    FOLLOWER = "follower"  # CACC follower type
-
-
-@dataclass
-class Platoon:
-    """One platoon: ``members`` in driving order, leader first; statistics for the results."""
-
-    platoon_id: int
-    junction_id: str
-    members: list[str]
-    created_s: float
-    split_from: int | None = None
-    formed_s: float | None = None  # first time a follower was platooned
-    ended_s: float | None = None
-    ever_platooned: set[str] = field(default_factory=set)
-    max_members: int = 0
-
-    @property
-    def size(self) -> int:
-        """Leader plus every member that was platooned in it at some time."""
-        return 1 + len(self.ever_platooned) if self.ever_platooned else 0
-
-
-@dataclass
-class _Member:
-    role: Role = Role.ALONE
-    platoon: Platoon | None = None
-    lost_since_s: float | None = None
-    platooned: bool = False
-    gap_m: float | None = None
-    platooned_m: float = 0.0
-    lane_limit_mps: float = 0.0  # a CACC follower's lane speed limit (its desired speed = factor × this)
-    desired_mps: float = 0.0  # a CACC follower's desired speed
-    last_platoon_id: int | None = None
-    last_role: Role = Role.ALONE
+__all__ = ["Platoon", "PlatoonManager", "Role"]
 
 
 class PlatoonManager:
@@ -105,16 +65,16 @@ class PlatoonManager:
         self._release_speed = release_speed
         self.v_cap_mps = v_cap_mps
         self._cav_speed_factor = conn.vehicletype.getSpeedFactor(cav_type_id)
-        self._members: dict[str, _Member] = {}
+        self._members: dict[str, Member] = {}
         self.platoons: list[Platoon] = []  # every platoon ever made, in creation order
         self._active: list[Platoon] = []
         self.cacc_switches = 0
 
     # ---------------------------------------------------------------- queries
-    def member(self, vehicle_id: str) -> _Member:
+    def member(self, vehicle_id: str) -> Member:
         m = self._members.get(vehicle_id)
         if m is None:
-            m = self._members[vehicle_id] = _Member()
+            m = self._members[vehicle_id] = Member()
         return m
 
     def role(self, vehicle_id: str) -> Role:
@@ -144,7 +104,7 @@ class PlatoonManager:
     def has_followers(self) -> bool:
         return bool(self._active)
 
-    def members_summary(self) -> Mapping[str, _Member]:
+    def members_summary(self) -> Mapping[str, Member]:
         return self._members
 
     # ---------------------------------------------------------------- commands
@@ -289,7 +249,7 @@ class PlatoonManager:
             while i < len(platoon.members):
                 f, pred = platoon.members[i], platoon.members[i - 1]
                 m = self._members[f]
-                if _diverged(routes[f], route_index(f), routes[pred]):
+                if routes_diverged(routes[f], route_index(f), routes[pred]):
                     todo.extend(self._split(t, platoon, i, "routes diverge"))
                     break
                 found = get_leader(f, self.r1_m)
@@ -361,7 +321,7 @@ class PlatoonManager:
         )
         return True
 
-    def _keep_up(self, f: str, m: _Member, pred: str | None, gap_m: float) -> None:
+    def _keep_up(self, f: str, m: Member, pred: str | None, gap_m: float) -> None:
         """Set a CACC follower's desired speed (only when it moves by more than 0.1 m/s)."""
         pred_mps = self.conn.speed_mps(pred) if pred is not None else 0.0
         v0_mps = self._cav_speed_factor * m.lane_limit_mps
@@ -442,21 +402,3 @@ class PlatoonManager:
             )
             if len(platoon.members) == 1:
                 self._set_role(platoon.members[0], None, Role.ALONE)
-
-
-def _diverged(route_f: tuple[str, ...], index_f: int, route_p: tuple[str, ...]) -> bool:
-    """Whether the predecessor does not take the edge the follower takes after its current edge.
-
-    Undecided (False) while the follower is on an edge the predecessor's remaining route does not use,
-    e.g. on the on-ramp before the merge.
-    """
-    if index_f < 0 or index_f >= len(route_f):
-        return False
-    current = route_f[index_f]
-    try:
-        k = route_p.index(current)
-    except ValueError:
-        return False
-    next_f = route_f[index_f + 1] if index_f + 1 < len(route_f) else None
-    next_p = route_p[k + 1] if k + 1 < len(route_p) else None
-    return next_f != next_p
