@@ -22,7 +22,6 @@ from __future__ import annotations
 import _thread
 import contextlib
 import ctypes
-import dataclasses
 import json
 import os
 import pickle
@@ -80,23 +79,6 @@ def _exit_when_orphaned(parent_pid: int, poll_s: float = 0.5, grace_s: float = 5
     os._exit(3)
 
 
-def with_controller_stats(result: Any, controller: Any) -> Any:
-    """``result`` with the controller's scalar ``stats()`` (solver counters, latencies) in its summary.
-
-    The controller object lives in this process only, so its statistics travel back with the result,
-    prefixed ``controller_`` (``controller_latency_ms_p99``, ``controller_failures``, ...).
-    """
-    stats = getattr(controller, "stats", None)
-    if not callable(stats):
-        return result
-    extra = {
-        f"controller_{k}": v
-        for k, v in dict(stats()).items()
-        if v is None or isinstance(v, bool | int | float | str)
-    }
-    return dataclasses.replace(result, summary={**dict(result.summary), **extra})
-
-
 def run_spec(spec: dict[str, Any]) -> dict[str, Any]:
     """Run one spec (the JSON form of a RunSpec) and return the message for the sweep.
 
@@ -114,7 +96,7 @@ def run_spec(spec: dict[str, Any]) -> dict[str, Any]:
         result = run(
             scenario, controller, seed=int(spec["seed"]), baseline=bool(spec["baseline"]), progress=False
         )
-        return {"status": "ok", "result": with_controller_stats(result, controller)}
+        return {"status": "ok", "result": result}  # its summary carries the controller's stats
     except Exception as exc:  # a failed run is data for the sweep, not a crash
         return {
             "status": "failed",

@@ -124,8 +124,12 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(
 def test_controller_parameters_reach_the_controller(capsys: pytest.CaptureFixture[str]) -> None:
     # the same run with late joins on and off: the parameter changes what the MPC does
     base = ["run", "single-junction", "--set", "duration_s=300", "--controller", "mpc", "--json", "--quiet"]
-    fuel = []
+    fuel, late = [], []
     for value in ("0", "20"):
         assert main([*base, "--param", f"late_join_s={value}"]) == 0
-        fuel.append(json.loads(capsys.readouterr().out)["total_fuel_g"])
+        summary = json.loads(capsys.readouterr().out)
+        fuel.append(summary["total_fuel_g"])
+        late.append(summary["controller_late_joins"])  # the MPC's own counters come with the summary
+        assert summary["controller_decisions"] > 0 and summary["controller_latency_ms_p99"] > 0
     assert fuel[0] != fuel[1]
+    assert late[0] == 0 < late[1]

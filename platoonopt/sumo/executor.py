@@ -151,12 +151,28 @@ def execute(
         controller=str(getattr(controller, "name", type(controller).__name__)),
         seed=int(seed),
         params={**params.as_dict(), "seed": int(seed)},
-        summary=main.summary,
+        summary={**dict(main.summary), **controller_stats(controller)},
         vehicles=main.vehicles,
         events=main.events,
         junctions=main.junctions,
         platoons=main.platoons,
     )
+
+
+def controller_stats(controller: object) -> dict[str, object]:
+    """The controller's scalar ``stats()`` (solver counters, latencies), prefixed ``controller_``.
+
+    A controller without ``stats`` gives none. The run's summary carries them, so they travel with
+    the result (to a sweep, or into ``run --json``).
+    """
+    stats = getattr(controller, "stats", None)
+    if not callable(stats):
+        return {}
+    return {
+        f"controller_{k}": v
+        for k, v in dict(stats()).items()
+        if v is None or isinstance(v, bool | int | float | str)
+    }
 
 
 def simulate(
