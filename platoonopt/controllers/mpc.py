@@ -19,8 +19,10 @@ a·control_period/step. Gentle decelerations (90 % of the gentlest coasting thre
 with ``hard_braking`` (the default) the pairing prices the cheaper of the gentle and the hard
 (up to decel, fuel cut) maneuver at every arrival time and the QP may brake at decel. Gentle
 braking alone needs about 700 m to slow a truck from V̂f to V0 (HBEFA3/HDV_D_EU6), which leaves a
-follower little room to catch up; measured on ``single-junction`` (D2 = 1000 m, seed 0) hard
-braking cut total fuel by 565 g (60 140 -> 59 575 g) and QP failures from 115 to 1.
+follower little room to catch up, and the QP often finds no profile: on ``single-junction``
+(seed 0, 1800 s) 279 QP failures without hard braking, 11 with it. In fuel neither wins everywhere
+(seeds 0-2, 600 s plus drain, with / without: D2 = 1 km 75 180 / 74 824 g, D2 = 5 km
+164 843 / 163 749 g, i210 348 395 / 349 702 g).
 Re-planning stops ``hold_s`` before the junction: there the terminal speed dominates and the QP is
 often infeasible.
 
