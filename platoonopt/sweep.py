@@ -7,7 +7,9 @@ and seed. Every grid point is validated before any simulation starts. The simula
 worker processes, one at a time in each (libsumo holds one simulation per process), on a local pool
 or a ``dask.distributed`` cluster (:mod:`platoonopt.sweep_backends`). With ``out`` given, each run
 is saved as soon as it finishes (:mod:`platoonopt.sweep_store`) and a repeated sweep into the same
-folder computes only the runs that are missing. The result is one table, one row per run.
+folder computes only the runs that are missing; run ids include a fingerprint of the package's code
+and of the SUMO version (:mod:`platoonopt.provenance`), so after either changes every run is computed
+again. The result is one table, one row per run.
 """
 
 from __future__ import annotations
@@ -26,6 +28,7 @@ import pandas as pd
 
 from platoonopt._api import make_module_callable
 from platoonopt.errors import ConfigError
+from platoonopt.provenance import code_fingerprint
 from platoonopt.sweep_store import read_results, results_table
 
 __all__ = [
@@ -243,10 +246,16 @@ def run_id(
     controller_params: Mapping[str, Any],
     seed: int,
     baseline: bool,
+    code: str | None = None,
 ) -> str:
-    """Stable 16-hex-digit id of one run: equal inputs (after validation and coercion) give equal ids."""
+    """Stable 16-hex-digit id of one run: equal inputs (after validation and coercion) give equal ids.
+
+    ``code`` is the fingerprint of the code that runs it (default: this installation's,
+    :func:`platoonopt.provenance.code_fingerprint`), so another version never reuses a saved run.
+    """
     payload = json.dumps(
         {
+            "code": code_fingerprint() if code is None else code,
             "scenario": scenario_fingerprint,
             "params": {k: _jsonable(v) for k, v in resolved_params.items()},
             "controller": controller,

@@ -29,6 +29,7 @@ from typing import Any
 import pandas as pd
 
 from platoonopt.errors import ConfigError
+from platoonopt.provenance import code_fingerprint
 
 RUN_FILE = "run.json"
 #: Columns every results table has, before the grid columns and the metrics.
@@ -144,7 +145,7 @@ def write_table_atomic(table: pd.DataFrame, path: Path) -> None:
 
 
 def make_record(spec: Any, outcome: Any) -> dict[str, Any]:
-    """The ``run.json`` content of a finished run: its spec, status, error and summary."""
+    """The ``run.json`` content of a finished run: its spec, code fingerprint, status, error, summary."""
     summary = {}
     if outcome.result is not None:
         summary = {k: _plain(v) for k, v in dict(outcome.result.summary).items()}
@@ -157,6 +158,7 @@ def make_record(spec: Any, outcome: Any) -> dict[str, Any]:
         "overrides": dict(spec.overrides),
         "controller_params": dict(spec.controller_params),
         "baseline": spec.baseline,
+        "code": code_fingerprint(),
         "status": "ok" if outcome.error is None else "failed",
         "error": outcome.error,
         "summary": summary,

@@ -11,7 +11,9 @@ import sys
 import pandas as pd
 import pytest
 
+from platoonopt import provenance
 from platoonopt.errors import ConfigError
+from platoonopt.provenance import code_fingerprint
 from platoonopt.sweep import RunSpec, expand_grid, parse_grid_options, parse_literal, run_id
 from platoonopt.sweep_backends import Progress, decode
 from platoonopt.sweep_store import SweepStore, results_table, write_table_atomic
@@ -77,8 +79,26 @@ def test_run_id_is_stable_and_sensitive_to_every_input():
         run_id("single-junction@abc", params, "threshold", {"k": 1}, 0, False),
         run_id("single-junction@abc", params, "threshold", {}, 1, False),
         run_id("single-junction@abc", params, "threshold", {}, 0, True),
+        run_id("single-junction@abc", params, "threshold", {}, 0, False, code="another version"),
     }
-    assert base not in variants and len(variants) == 6
+    assert base not in variants and len(variants) == 7
+    assert base == run_id("single-junction@abc", params, "threshold", {}, 0, False, code=code_fingerprint())
+
+
+def test_the_code_fingerprint_follows_the_package_sources(tmp_path, monkeypatch):
+    (tmp_path / "mod.py").write_text("x = 1\n")
+    monkeypatch.setattr(provenance, "_PACKAGE", tmp_path)
+    provenance.code_fingerprint.cache_clear()
+    try:
+        first = provenance.code_fingerprint()
+        assert len(first) == 16 and int(first, 16) >= 0
+        provenance.code_fingerprint.cache_clear()
+        assert provenance.code_fingerprint() == first  # the same files, the same fingerprint
+        (tmp_path / "mod.py").write_text("x = 2\n")
+        provenance.code_fingerprint.cache_clear()
+        assert provenance.code_fingerprint() != first
+    finally:
+        provenance.code_fingerprint.cache_clear()
 
 
 def test_literals_from_the_command_line():
