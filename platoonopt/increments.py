@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike
 
 from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS, RunParams
-from platoonopt.profile import FuelIntegrator, round_trip_fuel_g, shortest_time_s
+from platoonopt.profile_fuel import FuelIntegrator, round_trip_fuel_g, shortest_time_s
 
 if TYPE_CHECKING:
     from platoonopt.fuel import FuelModel

@@ -20,7 +20,8 @@ from platoonopt.increments import (
     feasible_headway_s,
     max_headway_s,
 )
-from platoonopt.profile import FuelIntegrator, catch_up_profile
+from platoonopt.profile import catch_up_profile
+from platoonopt.profile_fuel import FuelIntegrator
 
 V0 = 13.4112  # 30 mph
 CAP = 17.8816  # 40 mph

@@ -11,13 +11,8 @@ from hypothesis import strategies as st
 
 from platoonopt.errors import ConfigError
 from platoonopt.fuel import FuelModel
-from platoonopt.profile import (
-    FuelIntegrator,
-    catch_up_profile,
-    round_trip_fuel_g,
-    shortest_time_s,
-    speed_command_mps,
-)
+from platoonopt.profile import catch_up_profile, speed_command_mps
+from platoonopt.profile_fuel import FuelIntegrator, round_trip_fuel_g, shortest_time_s
 
 V0 = 13.4112
 CAP = 17.8816
