@@ -99,27 +99,15 @@ def clairvoyant_bound(
     """
     hard = ManeuverLimits(v_min_mps, v_cap_mps, accel_mps2, decel_mps2, v0_mps)
     gentle = ManeuverLimits(v_min_mps, v_cap_mps, accel_mps2, min(gentle_decel_mps2, decel_mps2), v0_mps)
-    theta = fuel_model.theta_g_per_m(v0_mps)
-    per_m = fuel_model.fuel_per_m_g(np.array([v0_mps, v_cap_mps]))
     per_junction, members = [], []
     f1_total = f2_total = 0.0
     for info in junctions:
         rows = detections[detections["junction_id"] == info.junction_id].sort_values(["time_s", "vehicle_id"])
-        downstream = dict(info.downstream_m)
-        settings = PairingSettings(
-            platoon_gap_s,
-            max_platoon_size,
-            eta,
-            theta,
-            info.d2_m,
-            downstream,
-            grid_step_s,
-            late_join_s=late_join_s if v_cap_mps > v0_mps else 0.0,
-            v0_mps=v0_mps,
-            v_cap_mps=v_cap_mps,
-            chase_gain_g_per_m=float(per_m[0] - per_m[1]),
+        settings = PairingSettings.for_junction(
+            fuel_model, info.d2_m, info.downstream_m, gap_s=platoon_gap_s, max_platoon_size=max_platoon_size,
+            eta=eta, v0_mps=v0_mps, v_cap_mps=v_cap_mps, grid_step_s=grid_step_s, late_join_s=late_join_s,
             chase_beyond_platoon=chase_beyond_platoon,
-        )
+        )  # fmt: skip
         vehicles = []
         for row in rows.itertuples(index=False):
             speed = float(getattr(row, "speed_mps", v0_mps))

@@ -170,24 +170,13 @@ class MpcController:
         )
         self.surrogate = FuelSurrogate.fit(fuel, limits)
         self._qp = SpeedProfileQP(self.surrogate, limits, self.n_steps)
-        theta = fuel.theta_g_per_m(context.v0_mps)
-        per_m = fuel.fuel_per_m_g(np.array([context.v0_mps, context.v_cap_mps]))
-        late_s = self.late_join_s if context.v_cap_mps > context.v0_mps else 0.0
         self._settings = {
-            j.junction_id: PairingSettings(
-                self.platoon_gap_s,
-                self.max_platoon_size,
-                context.eta,
-                theta,
-                j.d2_m,
-                dict(j.downstream_m),
-                self.grid_step_s,
-                self.keep_bonus_g,
-                late_s,
-                context.v0_mps,
-                context.v_cap_mps,
-                float(per_m[0] - per_m[1]),
-                self.chase_beyond_platoon,
+            j.junction_id: PairingSettings.for_junction(
+                fuel, j.d2_m, j.downstream_m, gap_s=self.platoon_gap_s,
+                max_platoon_size=self.max_platoon_size, eta=context.eta, v0_mps=context.v0_mps,
+                v_cap_mps=context.v_cap_mps,
+                grid_step_s=self.grid_step_s, keep_bonus_g=self.keep_bonus_g, late_join_s=self.late_join_s,
+                chase_beyond_platoon=self.chase_beyond_platoon,
             )  # fmt: skip
             for j in context.junctions
         }
@@ -413,14 +402,13 @@ class MpcController:
             self._speed_set.discard(vid)
 
     def _set_membership(self, vid: str, pred: str | None, jid: str, out: list[Command]) -> None:
-        current = self._joined.get(vid)
-        if current == pred:
+        if self._joined.get(vid) == pred:
             return
         # only the link in front of vid changes: members planned behind it keep their links
-        if current is not None and pred is None:
+        if pred is None:
             out.append(LeavePlatoon(vid, with_followers=True))
             del self._joined[vid]
-        if pred is not None:
+        else:
             out.append(JoinPlatoon(vid, pred, jid, with_followers=True))
             self._joined[vid] = pred
 

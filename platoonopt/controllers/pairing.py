@@ -98,6 +98,44 @@ class PairingSettings:
             raise ConfigError("v_cap_mps", f"late joins need 0 < v0_mps < v_cap_mps, got {self.v0_mps:g}, "
                                            f"{self.v_cap_mps:g}")  # fmt: skip
 
+    @classmethod
+    def for_junction(
+        cls,
+        fuel_model: object,
+        d2_m: float,
+        downstream_m: Mapping[str, float],
+        *,
+        gap_s: float,
+        max_platoon_size: int,
+        eta: float,
+        v0_mps: float,
+        v_cap_mps: float,
+        grid_step_s: float = 0.1,
+        keep_bonus_g: float = 0.0,
+        late_join_s: float = 0.0,
+        chase_beyond_platoon: bool = False,
+    ) -> PairingSettings:
+        """Settings of one junction with θ and the chase gain taken from ``fuel_model``.
+
+        Late joins are off where V̂f is not above V0 (nothing can chase).
+        """
+        per_m = fuel_model.fuel_per_m_g(np.array([v0_mps, v_cap_mps]))  # type: ignore[attr-defined]
+        return cls(
+            gap_s,
+            max_platoon_size,
+            eta,
+            fuel_model.theta_g_per_m(v0_mps),  # type: ignore[attr-defined]
+            d2_m,
+            dict(downstream_m),
+            grid_step_s,
+            keep_bonus_g,
+            late_join_s if v_cap_mps > v0_mps else 0.0,
+            v0_mps,
+            v_cap_mps,
+            float(per_m[0] - per_m[1]),
+            chase_beyond_platoon,
+        )
+
     @property
     def gap_steps(self) -> int:
         return int(round(self.gap_s / self.grid_step_s)) if self.gap_s > 0 else 0
