@@ -58,6 +58,15 @@ class Scripted:
         return self.script(observation, self.memory) if self.script else ()
 
 
+def joins_at_detection(obs: Observation, leaders: dict[str, str], junction_id: str = "J1") -> list[Command]:
+    """``JoinPlatoon(v, leaders[v])`` for every vehicle in ``leaders`` detected in this observation."""
+    return [
+        JoinPlatoon(d.vehicle_id, leaders[d.vehicle_id], junction_id)
+        for d in obs.detections
+        if d.vehicle_id in leaders
+    ]
+
+
 def _sumo_fuel_g(built: BuiltScenario, seed: int) -> float:
     """Total fuel SUMO's own emission device reports for plain ``sumo -c`` (tripinfo, unfinished too)."""
     tripinfo = built.directory / "check.tripinfo.xml"
@@ -183,7 +192,7 @@ def test_join_switches_to_cacc_platoons_credits_eta_and_releases_when_routes_div
     built = merge_scenario(tmp_path, PARAMS, trucks)
 
     def script(obs: Observation, memory: dict) -> Sequence[Command]:
-        return [JoinPlatoon("fol", "lead", "J1") for d in obs.detections if d.vehicle_id == "fol"]
+        return joins_at_detection(obs, {"fol": "lead"})
 
     ctrl = Scripted(script, watch=["fol"])
     result = execute(built, PARAMS, ctrl, seed=0)

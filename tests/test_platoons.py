@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 from sumo_net import Vehicle, merge_scenario
-from test_executor import PARAMS, V0, Scripted
+from test_executor import PARAMS, V0, Scripted, joins_at_detection
 
 from platoonopt.controllers.base import (
     Command,
@@ -44,10 +44,7 @@ def test_a_link_changed_with_followers_keeps_the_members_behind_it(tmp_path: Pat
     built = merge_scenario(tmp_path, PARAMS, trucks)
 
     def script(obs: Observation, memory: dict) -> Sequence[Command]:
-        out: list[Command] = []
-        for d in obs.detections:
-            if d.vehicle_id in ("b", "c"):
-                out.append(JoinPlatoon(d.vehicle_id, {"b": "a", "c": "b"}[d.vehicle_id], "J1"))
+        out = joins_at_detection(obs, {"b": "a", "c": "b"})
         c = obs.vehicles.get("c")
         if c is not None and c.platooned and "leave" not in memory:
             memory["leave"] = obs.time_s
@@ -80,13 +77,9 @@ def test_join_with_followers_refuses_a_cycle_and_an_oversized_platoon(tmp_path: 
     built = merge_scenario(tmp_path, params, trucks)
 
     def script(obs: Observation, memory: dict) -> Sequence[Command]:
-        out: list[Command] = []
-        pred = {"b": "a", "d": "c"}
-        for d in obs.detections:
-            if d.vehicle_id in pred:
-                out.append(JoinPlatoon(d.vehicle_id, pred[d.vehicle_id], "J1"))
-            if d.vehicle_id == "d":
-                memory["go"] = obs.time_s
+        out = joins_at_detection(obs, {"b": "a", "d": "c"})
+        if any(d.vehicle_id == "d" for d in obs.detections):
+            memory["go"] = obs.time_s
         if obs.time_s == memory.get("go", -1.0) + 1.0:
             out += [
                 JoinPlatoon("a", "b", "J1", with_followers=True),  # b is behind a: a cycle
@@ -105,10 +98,9 @@ def test_a_cacc_follower_keeps_up_with_a_faster_predecessor(tmp_path: Path) -> N
     built = merge_scenario(tmp_path, PARAMS, trucks)
 
     def script(obs: Observation, memory: dict) -> Sequence[Command]:
-        out: list[Command] = []
-        for d in obs.detections:
-            if d.vehicle_id == "b":
-                out += [JoinPlatoon("b", "a", "J1"), SetSpeed("a", PARAMS.v_cap_mps)]
+        out = joins_at_detection(obs, {"b": "a"})
+        if out:
+            out.append(SetSpeed("a", PARAMS.v_cap_mps))
         a = obs.vehicles.get("a")
         if a is not None and a.cruise_junction_id == "J1" and "back" not in memory:
             memory["back"] = obs.time_s
@@ -130,7 +122,7 @@ def test_a_cacc_follower_closes_from_r1_faster_than_the_margin(tmp_path: Path) -
     built = merge_scenario(tmp_path, PARAMS, trucks)
 
     def script(obs: Observation, memory: dict) -> Sequence[Command]:
-        return [JoinPlatoon("b", "a", "J1") for d in obs.detections if d.vehicle_id == "b"]
+        return joins_at_detection(obs, {"b": "a"})
 
     ctrl = Scripted(script, watch=["b"])
     result = execute(built, PARAMS, ctrl, seed=0)
