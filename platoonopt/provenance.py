@@ -1,4 +1,4 @@
-"""What produced a result: a fingerprint of this package's code and of the SUMO it simulates with.
+"""What produced a result: a fingerprint of this package's code, its model data and the SUMO it uses.
 
 Sweeps put it into every run id, so a sweep resumed after the code or SUMO changed computes its
 runs again instead of reusing results of another version.
@@ -11,16 +11,23 @@ import hashlib
 import importlib.metadata
 from pathlib import Path
 
+from platoonopt.resources import models_dir
+
 _PACKAGE = Path(__file__).resolve().parent
 _SUMO_DISTRIBUTIONS = ("eclipse-sumo", "libsumo")
 
 
 @functools.cache
 def code_fingerprint() -> str:
-    """16 hex digits over every Python source of the package and the SUMO wheels' versions."""
+    """16 hex digits over every Python source of the package, the shipped model data (fuel tables,
+    vehicle types) and the SUMO wheels' versions. Scenario files are fingerprinted per scenario by
+    the sweep itself."""
     digest = hashlib.sha256()
-    for path in sorted(_PACKAGE.rglob("*.py")):
-        digest.update(path.relative_to(_PACKAGE).as_posix().encode())
+    sources = [(f"code/{p.relative_to(_PACKAGE).as_posix()}", p) for p in _PACKAGE.rglob("*.py")]
+    models = models_dir()
+    sources += [(f"models/{p.relative_to(models).as_posix()}", p) for p in models.rglob("*") if p.is_file()]
+    for name, path in sorted(sources):
+        digest.update(name.encode())
         digest.update(b"\0")
         digest.update(path.read_bytes())
         digest.update(b"\0")

@@ -85,18 +85,27 @@ def test_run_id_is_stable_and_sensitive_to_every_input():
     assert base == run_id("single-junction@abc", params, "threshold", {}, 0, False, code=code_fingerprint())
 
 
-def test_the_code_fingerprint_follows_the_package_sources(tmp_path, monkeypatch):
-    (tmp_path / "mod.py").write_text("x = 1\n")
-    monkeypatch.setattr(provenance, "_PACKAGE", tmp_path)
+def test_the_code_fingerprint_follows_the_package_sources_and_model_data(tmp_path, monkeypatch):
+    code, models = tmp_path / "code", tmp_path / "models"
+    code.mkdir()
+    models.mkdir()
+    (code / "mod.py").write_text("x = 1\n")
+    (models / "table.csv").write_text("a,b\n1,2\n")
+    monkeypatch.setattr(provenance, "_PACKAGE", code)
+    monkeypatch.setattr(provenance, "models_dir", lambda: models)
     provenance.code_fingerprint.cache_clear()
     try:
         first = provenance.code_fingerprint()
         assert len(first) == 16 and int(first, 16) >= 0
         provenance.code_fingerprint.cache_clear()
         assert provenance.code_fingerprint() == first  # the same files, the same fingerprint
-        (tmp_path / "mod.py").write_text("x = 2\n")
+        (code / "mod.py").write_text("x = 2\n")
         provenance.code_fingerprint.cache_clear()
-        assert provenance.code_fingerprint() != first
+        second = provenance.code_fingerprint()
+        assert second != first
+        (models / "table.csv").write_text("a,b\n1,3\n")
+        provenance.code_fingerprint.cache_clear()
+        assert provenance.code_fingerprint() not in (first, second)
     finally:
         provenance.code_fingerprint.cache_clear()
 
