@@ -7,9 +7,9 @@ and seed. Every grid point is validated before any simulation starts. The simula
 worker processes, one at a time in each (libsumo holds one simulation per process), on a local pool
 or a ``dask.distributed`` cluster (:mod:`platoonopt.sweep_backends`). With ``out`` given, each run
 is saved as soon as it finishes (:mod:`platoonopt.sweep_store`) and a repeated sweep into the same
-folder computes only the runs that are missing; run ids include a fingerprint of the package's code, model data
-and of the SUMO version (:mod:`platoonopt.provenance`), so after either changes every run is computed
-again. The result is one table, one row per run.
+folder computes only the runs that are missing; run ids include a fingerprint of the package's
+code, its model data and the SUMO version (:mod:`platoonopt.provenance`), so after any of them
+changes every run is computed again. The result is one table, one row per run.
 """
 
 from __future__ import annotations
@@ -250,8 +250,9 @@ def run_id(
 ) -> str:
     """Stable 16-hex-digit id of one run: equal inputs (after validation and coercion) give equal ids.
 
-    ``code`` is the fingerprint of the code and model data that run it (default: this installation's,
-    :func:`platoonopt.provenance.code_fingerprint`), so another version never reuses a saved run.
+    ``code`` is the fingerprint of the code and model data that run it (default: this
+    installation's, :func:`platoonopt.provenance.code_fingerprint`), so another version never
+    reuses a saved run.
     """
     payload = json.dumps(
         {
