@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+import re
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 
@@ -58,6 +59,7 @@ BOUNDS: Mapping[str, Bound] = MappingProxyType(
         "threshold_s": Bound(0, 3600),
         "platoon_gap_s": Bound(0, 10),
         "max_platoon_size": Bound(1, 50),
+        "value_of_time_g_per_s": Bound(0, 100),
     }
 )
 
@@ -87,6 +89,12 @@ class RunParams:
         background_ratio: share of every O-D flow that is uncontrolled passenger cars.
         threshold_s: headway threshold r at every junction without its own entry.
         junction_thresholds_s: per-junction thresholds, junction id -> seconds.
+        threshold_s_by_size: thresholds by platoon position for the size-aware rule
+            (``threshold-size``): entry k-1 is r(k), the threshold a CAV's headway must be below to
+            join as the k-th trailing member; positions past the table use its last entry. Empty: the
+            single ``threshold_s`` at every position. ``--set threshold_s_by_size=30,20,10``.
+        junction_thresholds_s_by_size: per-junction tables of ``threshold_s_by_size``
+            (``threshold_s_by_size.<junction id>``).
         platoon_gap_s: arrival-time spacing a follower keeps behind the vehicle it joins at the junction
             (2.5 s: a 16.5 m truck at V0 needs 1.2 s to clear the merge point, plus a CACC gap).
         max_platoon_size: largest platoon (leader included) a controller may form.
@@ -95,6 +103,9 @@ class RunParams:
             (the trucks are battery-electric, ``Energy/unknown`` with the parameters of
             ``models/electric_truck.toml``, so SUMO itself computes how drag, and drafting, cost energy).
         background_emission_class: SUMO HBEFA3 or HBEFA4 class of background cars.
+        value_of_time_g_per_s: what a second of a controlled truck's travel time is worth, in grams of
+            fuel: controllers, the analytic thresholds and ``compare`` minimise fuel plus this times
+            travel time (``time_cost_g``). 0, the default, is fuel alone.
     """
 
     duration_s: float = 1800.0
@@ -120,6 +131,9 @@ class RunParams:
     cav_emission_class: str = "HBEFA3/HDV_D_EU6"
     background_emission_class: str = "HBEFA3/PC_G_EU4"
     powertrain: str = DEFAULT_POWERTRAIN
+    value_of_time_g_per_s: float = 0.0
+    threshold_s_by_size: tuple[float, ...] = ()
+    junction_thresholds_s_by_size: Mapping[str, tuple[float, ...]] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name, bound in BOUNDS.items():
@@ -136,6 +150,14 @@ class RunParams:
         for jid, value in dict(self.junction_thresholds_s).items():
             thresholds[str(jid)] = check_range(f"threshold_s.{jid}", value, b.lo, b.hi)
         object.__setattr__(self, "junction_thresholds_s", MappingProxyType(thresholds))
+        object.__setattr__(
+            self, "threshold_s_by_size", size_table("threshold_s_by_size", self.threshold_s_by_size)
+        )
+        tables = {
+            str(jid): size_table(f"threshold_s_by_size.{jid}", value)
+            for jid, value in dict(self.junction_thresholds_s_by_size).items()
+        }
+        object.__setattr__(self, "junction_thresholds_s_by_size", MappingProxyType(tables))
         if self.v_cap_mps <= self.v0_mps:
             raise ConfigError("v_cap_mps", f"must exceed v0_mps ({self.v0_mps:g}), got {self.v_cap_mps:g}")
         if self.v_min_mps > self.v0_mps:
@@ -164,6 +186,10 @@ class RunParams:
         """The headway threshold r (s) in force at ``junction_id``."""
         return self.junction_thresholds_s.get(junction_id, self.threshold_s)
 
+    def threshold_size_for(self, junction_id: str) -> tuple[float, ...]:
+        """The thresholds by platoon position (s) at ``junction_id`` (empty: the single threshold)."""
+        return self.junction_thresholds_s_by_size.get(junction_id, self.threshold_s_by_size)
+
     def with_overrides(
         self, overrides: Mapping[str, object], junction_ids: tuple[str, ...] | None = None
     ) -> RunParams:
@@ -173,8 +199,19 @@ class RunParams:
         """
         changes: dict[str, object] = {}
         thresholds = dict(self.junction_thresholds_s)
-        known = {f.name: f for f in fields(self) if f.name != "junction_thresholds_s"}
+        tables = dict(self.junction_thresholds_s_by_size)
+        per_junction = ("junction_thresholds_s", "junction_thresholds_s_by_size")
+        known = {f.name: f for f in fields(self) if f.name not in per_junction}
         for key, raw in overrides.items():
+            if key.startswith("threshold_s_by_size."):
+                jid = key.split(".", 1)[1]
+                if junction_ids is not None and jid not in junction_ids:
+                    raise ConfigError(key, f"unknown junction {jid!r}; known: {', '.join(junction_ids)}")
+                tables[jid] = size_table(key, raw)
+                continue
+            if key == "threshold_s_by_size":
+                changes[key] = size_table(key, raw)
+                continue
             if key.startswith("threshold_s."):
                 jid = key.split(".", 1)[1]
                 if junction_ids is not None and jid not in junction_ids:
@@ -183,20 +220,34 @@ class RunParams:
                 thresholds[jid] = check_range(key, raw, b.lo, b.hi)
                 continue
             if key not in known:
-                names = sorted([*known, "threshold_s.<junction>"])
+                names = sorted([*known, "threshold_s.<junction>", "threshold_s_by_size.<junction>"])
                 raise ConfigError(key, f"unknown parameter; known: {', '.join(names)}")
             changes[key] = _coerce(key, raw, getattr(self, key))
-        return dataclasses.replace(self, **changes, junction_thresholds_s=thresholds)
+        return dataclasses.replace(
+            self, **changes, junction_thresholds_s=thresholds, junction_thresholds_s_by_size=tables
+        )
 
     def as_dict(self) -> dict[str, object]:
         """Plain, JSON-ready mapping of every parameter (per-junction thresholds flattened).
 
-        ``powertrain`` is left out while it is the default ``"hbefa"``: runs made before the field
-        existed keep their parameters, run ids and stored results.
+        ``powertrain``, ``value_of_time_g_per_s`` and the tables by platoon position are left out
+        while they are at their defaults (``"hbefa"``, 0, none): runs made before these fields
+        existed keep their parameters and stored results. Tables are text, ``"30,20,10"`` (one value
+        per table cell of a sweep), which ``with_overrides`` reads back exactly.
         """
         out: dict[str, object] = {}
         for f in fields(self):
             if f.name == "powertrain" and self.powertrain == DEFAULT_POWERTRAIN:
+                continue
+            if f.name == "value_of_time_g_per_s" and self.value_of_time_g_per_s == 0.0:
+                continue
+            if f.name == "threshold_s_by_size":
+                if self.threshold_s_by_size:
+                    out[f.name] = table_text(self.threshold_s_by_size)
+                continue
+            if f.name == "junction_thresholds_s_by_size":
+                for jid, table in sorted(self.junction_thresholds_s_by_size.items()):
+                    out[f"threshold_s_by_size.{jid}"] = table_text(table)
                 continue
             if f.name == "junction_thresholds_s":
                 for jid, value in sorted(self.junction_thresholds_s.items()):
@@ -204,6 +255,40 @@ class RunParams:
             else:
                 out[f.name] = getattr(self, f.name)
         return out
+
+
+def table_text(table: Sequence[float]) -> str:
+    """A table of thresholds as ``with_overrides`` reads it: ``"30,20,12.5"`` (exact floats)."""
+    return ",".join(repr(float(v)) for v in table)
+
+
+def size_table(field_name: str, raw: object) -> tuple[float, ...]:
+    """A table of thresholds by platoon position: a sequence of seconds, or a string of them
+    separated by commas, semicolons or spaces (``"30,20,10"``); each within ``threshold_s``'s range,
+    at most ``max_platoon_size``'s upper bound minus one entries."""
+    if isinstance(raw, str):
+        parts = [p for p in re.split(r"[,;\s]+", raw.strip().strip("[]()")) if p]
+    elif isinstance(raw, Sequence):
+        parts = list(raw)
+    else:
+        raise ConfigError(field_name, f"expected a list of thresholds (s), got {raw!r}")
+    b, size = BOUNDS["threshold_s"], BOUNDS["max_platoon_size"]
+    longest = int(size.hi or 0) - 1
+    if len(parts) > longest:
+        raise ConfigError(
+            field_name, f"at most {longest} thresholds (one per trailing position), got {len(parts)}"
+        )
+    values = []
+    for part in parts:
+        try:
+            value = float(part)
+        except (TypeError, ValueError):
+            raise ConfigError(
+                field_name,
+                f"expected thresholds (s) in [{b.lo:g}, {b.hi:g}] separated by commas, got {raw!r}",
+            ) from None
+        values.append(check_range(field_name, value, b.lo, b.hi))
+    return tuple(values)
 
 
 def _coerce(key: str, raw: object, current: object) -> object:

@@ -66,7 +66,8 @@ class ClosedLoopJunction:
 
     ``d1_m`` and ``d2_m`` are the coordination and cruising zones as the built network has them;
     ``arrival_rate_vph`` the controlled trucks per hour over both approaches; the rest as in
-    :class:`~platoonopt.params.RunParams` (``gap_s`` is ``platoon_gap_s``). Validated on construction.
+    :class:`~platoonopt.params.RunParams` (``gap_s`` is ``platoon_gap_s``; ``value_of_time_g_per_s``
+    prices each second of travel time gained as that much fuel). Validated on construction.
     """
 
     d1_m: float
@@ -79,6 +80,7 @@ class ClosedLoopJunction:
     decel_mps2: float = _DEFAULTS.decel_mps2
     gap_s: float = _DEFAULTS.platoon_gap_s
     max_platoon_size: int = _DEFAULTS.max_platoon_size
+    value_of_time_g_per_s: float = 0.0
 
     def __post_init__(self) -> None:
         values = checked_inputs(
@@ -94,6 +96,10 @@ class ClosedLoopJunction:
         values["arrival_rate_vph"] = check_range(
             "arrival_rate_vph", self.arrival_rate_vph, 0.0, 36000.0, lo_open=True
         )
+        vot = BOUNDS["value_of_time_g_per_s"]
+        values["value_of_time_g_per_s"] = check_range(
+            "value_of_time_g_per_s", self.value_of_time_g_per_s, vot.lo, vot.hi
+        )
         size = check_range("max_platoon_size", self.max_platoon_size, 2, BOUNDS["max_platoon_size"].hi)
         if size != int(size):
             raise ConfigError("max_platoon_size", f"expected an integer, got {self.max_platoon_size!r}")
@@ -105,7 +111,15 @@ class ClosedLoopJunction:
         cls, params: RunParams, *, d1_m: float, d2_m: float, arrival_rate_vph: float
     ) -> ClosedLoopJunction:
         """A junction of this geometry and truck rate under run parameters ``params``."""
-        shared = ("v0_mps", "v_cap_mps", "eta", "accel_mps2", "decel_mps2", "max_platoon_size")
+        shared = (
+            "v0_mps",
+            "v_cap_mps",
+            "eta",
+            "accel_mps2",
+            "decel_mps2",
+            "max_platoon_size",
+            "value_of_time_g_per_s",
+        )
         values = {name: getattr(params, name) for name in shared}
         return cls(d1_m, d2_m, arrival_rate_vph, gap_s=params.platoon_gap_s, **values)
 
@@ -208,6 +222,11 @@ class _Terms:
     platooned_m: np.ndarray
     maneuver_g: np.ndarray
     credit_g: np.ndarray
+    time_cost_g: np.ndarray
+
+    @property
+    def cost_g(self) -> np.ndarray:
+        return self.maneuver_g + self.credit_g + self.time_cost_g
 
 
 def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, theta: float) -> _Terms:
@@ -221,29 +240,30 @@ def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, 
     x = np.minimum(x, x_cap * (1.0 + _SLACK))
     fuel = maneuver_fuel_g(integ, t, x, j.d1_m, v0, vf, a, b)
     plat = platooned_distance_m(x, j.d1_m, j.d2_m)
-    return _Terms(t, x, plat, fuel, -j.eta * theta * plat)
+    return _Terms(t, x, plat, fuel, -j.eta * theta * plat, -j.value_of_time_g_per_s * t)
 
 
 def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJunction) -> MemberCost:
     """c(s, k): fuel (g) the k-th trailing member at total headway s adds by being coordinated.
 
-    The maneuver's fuel (:func:`maneuver_fuel_g`) minus η·θ per platooned metre; where the follower
-    meets its leader at the junction (maneuver distance D1) and is platooned over all of D2, it is
-    exactly the complete variant's ΔTC (eq. ``Eq:final_fuel_consumption``).
+    The maneuver's fuel (:func:`maneuver_fuel_g`) minus η·θ per platooned metre, minus
+    ``value_of_time_g_per_s`` × the travel time it gains (:func:`time_gained_s`; 0 by default); where
+    the follower meets its leader at the junction (maneuver distance D1) and is platooned over all of
+    D2, at no value of time, it is exactly the complete variant's ΔTC (eq. ``Eq:final_fuel_consumption``).
     """
     integ = FuelIntegrator(fuel_model, junction.v_cap_mps * 1.01 + 0.1)
     theta = fuel_model.theta_g_per_m(junction.v0_mps)
 
     def cost(s: np.ndarray, k: int) -> np.ndarray:
-        terms = _terms(junction, integ, np.asarray(s, dtype=float), k, theta)
-        return terms.maneuver_g + terms.credit_g
+        return _terms(junction, integ, np.asarray(s, dtype=float), k, theta).cost_g
 
     return cost
 
 
 def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: ArrayLike, k: int = 1):
     """One row per headway: ``headway_s, time_gained_s, maneuver_m, platooned_m, maneuver_g, credit_g,
-    cost_g`` for the k-th member (a ``pandas.DataFrame``); the split behind :func:`closed_loop_cost_g`."""
+    time_cost_g, cost_g`` for the k-th member (a ``pandas.DataFrame``); the split behind
+    :func:`closed_loop_cost_g`."""
     import pandas as pd
 
     s = np.atleast_1d(np.asarray(s_s, dtype=float))
@@ -257,7 +277,8 @@ def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: 
             "platooned_m": t.platooned_m,
             "maneuver_g": t.maneuver_g,
             "credit_g": t.credit_g,
-            "cost_g": t.maneuver_g + t.credit_g,
+            "time_cost_g": t.time_cost_g,
+            "cost_g": t.cost_g,
         }
     )
 

@@ -56,7 +56,8 @@ def register(subparsers: Any) -> None:
         "--threshold-s",
         default=None,
         metavar="R",
-        help="headway threshold r (s) at every junction, or 'auto': each junction's closed-loop optimum",
+        help="headway threshold r (s) at every junction, or 'auto': each junction's closed-loop optimum "
+        "(with --controller threshold-size: its thresholds by platoon position)",
     )
     options.add_set_option(parser)
     parser.add_argument(
@@ -103,9 +104,11 @@ def run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario)
     if args.threshold_s is not None:
         r = _threshold_option(args.threshold_s)
-        overrides["threshold_s"] = r
+        # the size-aware rule's "auto" is its thresholds by platoon position
+        key = "threshold_s_by_size" if r == "auto" and args.controller == "threshold-size" else "threshold_s"
+        overrides[key] = r
         for jid in scenario.junction_ids:
-            overrides[f"threshold_s.{jid}"] = r
+            overrides[f"{key}.{jid}"] = r
     scenario = scenario.with_overrides(overrides)
     controller_params = _controller_params(args.controller, args.controller_params)
     result = run_scenario(

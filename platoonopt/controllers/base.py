@@ -26,6 +26,8 @@ class JunctionInfo:
 
     ``downstream_m`` maps each edge id after the merge to its distance (m) from the junction, measured
     at the edge's start along the mainline, so a controller can tell how far two routes run together.
+    ``threshold_s_by_size`` are the thresholds by platoon position of the size-aware rule (entry k-1
+    for the k-th trailing member; empty: ``threshold_s`` at every position).
     """
 
     junction_id: str
@@ -33,6 +35,7 @@ class JunctionInfo:
     d2_m: float
     threshold_s: float
     downstream_m: Mapping[str, float] = field(default_factory=dict)
+    threshold_s_by_size: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,8 @@ class ControlContext:
     r2_m: float = 20.0
     platoon_gap_s: float = 2.5
     max_platoon_size: int = 10
+    #: Fuel-equivalent grams per second of travel time (``RunParams.value_of_time_g_per_s``).
+    value_of_time_g_per_s: float = 0.0
 
     def junction(self, junction_id: str) -> JunctionInfo:
         for info in self.junctions:
@@ -270,7 +275,11 @@ def check_controller_params(name: str, params: Mapping[str, object], field: str 
 #: built-in controller name -> the module under ``platoonopt.controllers`` that registers it. A module
 #: is imported only when its controller is asked for, so a run under ``none`` or ``threshold`` never
 #: loads the MPC's solvers (OSQP, SciPy, CasADi, cvxpy).
-_BUILTIN_MODULES: dict[str, str] = {"threshold": "threshold", "mpc": "mpc"}
+_BUILTIN_MODULES: dict[str, str] = {
+    "threshold": "threshold",
+    "threshold-size": "threshold_size",
+    "mpc": "mpc",
+}
 
 
 def _load_builtin_controller(name: str) -> None:

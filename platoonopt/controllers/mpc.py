@@ -189,6 +189,7 @@ class MpcController:
                 keep_bonus_g=self.keep_bonus_g,
                 late_join_s=self.late_join_s,
                 chase_beyond_platoon=self.chase_beyond_platoon,
+                value_of_time_g_per_s=context.value_of_time_g_per_s,
             )
             for j in context.junctions
         }

@@ -70,6 +70,9 @@ class PairingSettings:
         v0_mps, v_cap_mps: cruise speed and V̂f, used to price late joins.
         chase_gain_g_per_m: fuel per metre at V0 minus that at V̂f (constant speed), what chasing
             saves per metre driven (negative where fuel per metre rises with speed).
+        value_of_time_g_per_s: grams of fuel a second of delay is worth: a leader or member passing
+            the junction t seconds after its uncoordinated arrival costs this × t more (t < 0: less).
+            Time a late member gains by chasing after the junction is not counted.
     """
 
     gap_s: float
@@ -85,6 +88,7 @@ class PairingSettings:
     v_cap_mps: float = 0.0
     chase_gain_g_per_m: float = 0.0
     chase_beyond_platoon: bool = False
+    value_of_time_g_per_s: float = 0.0
 
     def __post_init__(self) -> None:
         check_range("gap_s", self.gap_s, 0, None)
@@ -94,6 +98,7 @@ class PairingSettings:
         check_range("d2_m", self.d2_m, 0, None)
         check_range("grid_step_s", self.grid_step_s, 0, None, lo_open=True)
         check_range("late_join_s", self.late_join_s, 0, None)
+        check_range("value_of_time_g_per_s", self.value_of_time_g_per_s, 0, None)
         if self.late_join_s > 0 and not 0 < self.v0_mps < self.v_cap_mps:
             raise ConfigError(
                 "v_cap_mps",
@@ -116,6 +121,7 @@ class PairingSettings:
         keep_bonus_g: float = 0.0,
         late_join_s: float = 0.0,
         chase_beyond_platoon: bool = False,
+        value_of_time_g_per_s: float = 0.0,
     ) -> PairingSettings:
         """Settings of one junction with θ and the chase gain taken from ``fuel_model``.
 
@@ -136,6 +142,7 @@ class PairingSettings:
             v_cap_mps,
             float(per_m[0] - per_m[1]),
             chase_beyond_platoon,
+            value_of_time_g_per_s,
         )
 
     @property
@@ -272,6 +279,12 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         if ordered[i].committed_to is not None and ordered[i].committed_to == ordered[i - 1].vehicle_id:
             bonus[i] = settings.keep_bonus_g
             follow[i] -= settings.keep_bonus_g
+    if settings.value_of_time_g_per_s > 0:  # price each second of delay against the uncoordinated arrival
+        for i, v in enumerate(ordered):
+            if v.table is not None:
+                delay_g = settings.value_of_time_g_per_s * (times - now_s - v.table.baseline_duration_s)
+                member[i] += delay_g
+                lead[i] += delay_g
     ahead = np.array([v.members_ahead for v in ordered], dtype=int)
     return PairingGrid(
         times,

@@ -151,6 +151,11 @@ class ThresholdController:
             return self.threshold_s
         return self._ctx().junction(junction_id).threshold_s
 
+    def threshold_at(self, junction_id: str, position: int) -> float:
+        """The threshold (s) a CAV's headway must be below to join as trailing member ``position``
+        (1: right behind the platoon leader) at ``junction_id``; one r for every position here."""
+        return self.threshold_for(junction_id)
+
     def decide(self, observation: Observation) -> Sequence[Command]:
         self._ctx()
         commands: list[Command] = []
@@ -197,7 +202,7 @@ class ThresholdController:
         follows = (
             last is not None
             and headway_s is not None
-            and headway_s < self.threshold_for(event.junction_id)
+            and headway_s < self.threshold_at(event.junction_id, last.member_index + 1)
             and headway_s < traverse_s  # otherwise the leader is already past the junction
             and last.member_index + 1 < self._size
         )

@@ -6,7 +6,9 @@ of least mean total fuel is ``threshold_best``), the threshold rule at the analy
 (``threshold_r*``: by default each junction's closed-loop threshold,
 :func:`platoonopt.scenario.thresholds.scenario_thresholds`; with ``variant="complete"`` or ``"paper"``
 the pair model's :func:`platoonopt.analysis.optimal_threshold` from the scenario's parameters) and
-the optimizing controller (``mpc``). All simulations go through :func:`platoonopt.sweep.run.sweep` (one
+the size-aware threshold rule at each junction's closed-loop thresholds by platoon position
+(``threshold_size``, :mod:`platoonopt.analysis.size_thresholds`) and the optimizing controller
+(``mpc``). All simulations go through :func:`platoonopt.sweep.run.sweep` (one
 process each, local pool or Dask, resumable with ``out``).
 
 ΔF1/ΔF2 of a policy are its coordination-/cruising-zone fuel minus that of the ``none`` run of the
@@ -16,9 +18,11 @@ same seed: that run is the uncoordinated twin (same files, same seed), so nothin
 a fixed window is biased against policies that move vehicles faster, see
 :func:`~.tables.completed_fuel_g`). The clairvoyant bound (:mod:`platoonopt.experiments.bound`)
 pairs every detection of each ``none`` run in hindsight; its fuel is F_none + min(ΔF1 + ΔF2),
-averaged over seeds. Solver latency and failures come from the controller's ``stats()``, which the
-sweep worker puts in the run summary; per policy the table gives the median of the per-run medians
-and the largest per-run p99.
+averaged over seeds. With ``value_of_time_g_per_s`` > 0 every run also prices the controlled
+trucks' travel time (``time_cost_g``, beside ``total_fuel_g``; their sum is ``total_cost_g``), the
+analytic thresholds minimise that sum, and ``threshold_best`` is the grid point of least mean cost.
+Solver latency and failures come from the controller's ``stats()``, which the sweep worker puts in the
+run summary; per policy the table gives the median of the per-run medians and the largest per-run p99.
 """
 
 from __future__ import annotations
@@ -36,7 +40,14 @@ import pandas as pd
 from platoonopt._compat import make_module_callable
 from platoonopt.errors import ConfigError, SimulationError, check_range
 from platoonopt.experiments import tables
-from platoonopt.experiments.tables import POLICY_BEST, POLICY_MPC, POLICY_NONE, POLICY_RSTAR, threshold_policy
+from platoonopt.experiments.tables import (
+    POLICY_BEST,
+    POLICY_MPC,
+    POLICY_NONE,
+    POLICY_RSTAR,
+    POLICY_SIZE,
+    threshold_policy,
+)
 from platoonopt.files import atomic_write_text, jsonable, temporary_folder
 from platoonopt.params import BOUNDS, DEFAULT_DRAIN_S
 from platoonopt.sweep.backends import check_workers
@@ -47,6 +58,7 @@ __all__ = [
     "POLICY_MPC",
     "POLICY_NONE",
     "POLICY_RSTAR",
+    "POLICY_SIZE",
     "ComparisonResult",
     "compare",
     "threshold_policy",
@@ -204,16 +216,21 @@ def compare(
     overrides.setdefault("drain_s", DEFAULT_DRAIN_S)
     scen = load_scenario(scenario if isinstance(scenario, str) else Path(scenario), overrides)
     fuel = FuelModel.from_sumo(scen.params.cav_emission_class)
+    from platoonopt.scenario.thresholds import scenario_thresholds
+
+    closed = scenario_thresholds(scen, by_size=True)
     if variant == CLOSED_LOOP:
-        analytic, per_junction = _closed_loop(scen)
+        analytic, per_junction = _closed_loop(closed)
     else:
         analytic, per_junction = _analytic(fuel, scen.params, variant).as_dict(), {}
+    analytic["by_size"] = closed.size_overrides()
     r_star = float(analytic["optimal_threshold_s"])
     run = _PolicyRuns(scenario, seed_list, overrides, workers, dask_address, progress)
-    grids = _policy_grids(grid, r_star, scen.params, per_junction)
+    grids = _policy_grids(grid, r_star, scen.params, per_junction, closed.size_overrides())
     table, bounds, detections = run.simulate(scen, fuel, grids, out)
     runs = tables.runs_frame(table, grid, r_star, seed_list)
-    by = tables.ENERGY if tables.ENERGY in runs.columns else "total_fuel_g"  # electric: battery energy
+    by = "total_cost_g" if scen.params.value_of_time_g_per_s > 0 else "total_fuel_g"
+    by = tables.ENERGY if tables.ENERGY in runs.columns else by  # electric: battery energy
     means = runs.groupby("policy", sort=False)[by].mean()
     best = min(grid, key=lambda r: (means[threshold_policy(r)], r))
     bound_g = float(bounds["fuel_bound_g"].mean())
@@ -258,9 +275,14 @@ def _inputs(
 
 
 def _policy_grids(
-    grid: Sequence[float], r_star: float, p: Any, per_junction: Mapping[str, float]
+    grid: Sequence[float],
+    r_star: float,
+    p: Any,
+    per_junction: Mapping[str, float],
+    by_size: Mapping[str, Sequence[float]],
 ) -> list[dict[str, list[Any]]]:
-    """The sweep grids of the policies: ``none``, the threshold rule over the grid and at r*, the MPC.
+    """The sweep grids of the policies: ``none``, the threshold rule over the grid and at r*, the
+    size-aware rule at ``by_size`` (``threshold_s_by_size.<J>`` -> r(1), r(2), ...), the MPC.
 
     ``per_junction`` (``threshold_s.<J>`` -> r) gives r* its own run with those thresholds, labelled
     by ``r_star`` (their largest); empty when r* is one threshold for every junction.
@@ -270,22 +292,23 @@ def _policy_grids(
         rstar_run = {"controller": ["threshold"], "threshold_s": [r_star]}
         rstar_run.update({key: [r] for key, r in per_junction.items()})
         thresholds = [{"controller": ["threshold"], "threshold_s": list(grid)}, rstar_run]
+    sized: dict[str, list[Any]] = {"controller": ["threshold-size"]}
+    sized.update({key: [",".join(f"{r:.10g}" for r in table)] for key, table in by_size.items()})
     return [
         {"controller": ["none"]},
         *thresholds,
+        sized,
         {"controller": ["mpc"], "controller.v_min_mps": [p.v_min_mps]},
     ]
 
 
-def _closed_loop(scen: Any) -> tuple[dict[str, Any], dict[str, float]]:
-    """The closed-loop r* of every junction: ``(the analytic record, per-junction overrides)``.
+def _closed_loop(result: Any) -> tuple[dict[str, Any], dict[str, float]]:
+    """The closed-loop r* of every junction (a ``ScenarioThresholds``): ``(the analytic record,
+    per-junction overrides)``.
 
     The record's ``optimal_threshold_s`` is the largest of them; the overrides are empty when every
     junction has the same r* (then it is one threshold, and its runs are shared with the grid's).
     """
-    from platoonopt.scenario.thresholds import scenario_thresholds
-
-    result = scenario_thresholds(scen)
     values = {jid: j.optimal_threshold_s for jid, j in result.junctions.items()}
     cases = sorted({j.case for j in result.junctions.values()})
     record = {

@@ -24,6 +24,8 @@ POLICY_NONE = "none"
 POLICY_BEST = "threshold_best"
 POLICY_RSTAR = "threshold_r*"
 POLICY_MPC = "mpc"
+#: The size-aware threshold rule at each junction's closed-loop thresholds by platoon position.
+POLICY_SIZE = "threshold_size"
 
 #: Run-summary metrics carried into the per-run table.
 METRICS: tuple[str, ...] = (
@@ -39,6 +41,9 @@ METRICS: tuple[str, ...] = (
     "cacc_switches",
     "mean_travel_time_s",
     "mean_cav_travel_time_s",
+    "cav_travel_time_s",
+    "time_cost_g",
+    "total_cost_g",
     "vehicles",
     "finished_vehicles",
     "collisions",
@@ -66,6 +71,9 @@ MEANS: tuple[str, ...] = (
     "platoons_formed",
     "platooned_km",
     "mean_travel_time_s",
+    "cav_travel_time_s",
+    "time_cost_g",
+    "total_cost_g",
     "finished_vehicles",
     "collisions",
     "teleports",
@@ -91,6 +99,9 @@ def runs_frame(
     labelled = [(POLICY_NONE, table[table["controller"] == "none"])]
     labelled += [(threshold_policy(r), thr[np.isclose(at, r, rtol=0, atol=1e-12)]) for r in grid_s]
     labelled.append((POLICY_RSTAR, thr[np.isclose(at, r_star_s, rtol=0, atol=1e-12)]))
+    sized = table[table["controller"] == "threshold-size"]
+    if len(sized):
+        labelled.append((POLICY_SIZE, sized))
     labelled.append((POLICY_MPC, table[table["controller"] == "mpc"]))
     none = labelled[0][1].set_index("seed")
     rows = []
@@ -114,6 +125,7 @@ def runs_frame(
             ):
                 rec[key] = _num(row.get(col)) - _num(base.get(col))
             rec["saving_vs_none_pct"] = _saving_pct(_num(base.get("total_fuel_g")), rec["total_fuel_g"])
+            rec["cost_saving_vs_none_pct"] = _saving_pct(_num(base.get("total_cost_g")), rec["total_cost_g"])
             done = _num(base.get("completed_fuel_g"))
             rec["completed_saving_vs_none_pct"] = _saving_pct(done, rec["completed_fuel_g"])
             rec.update({short: _num(row.get(key)) for key, short in STATS.items()})
@@ -141,6 +153,9 @@ def summary_frame(runs: pd.DataFrame, best_s: float, bound_g: float) -> pd.DataF
             _add_energy(row, part, none_wh)
         _add_energy(best, best_part, none_wh)
     rows.insert([r["policy"] for r in rows].index(POLICY_RSTAR), best)
+    none_cost_g = float(groups.get_group(POLICY_NONE)["total_cost_g"].mean())
+    for row in rows:  # fuel + value of time, on seed means as the fuel saving
+        row["cost_saving_vs_none_pct"] = _saving_pct(none_cost_g, row["total_cost_g"])
     df = pd.DataFrame(rows)
     df["policy"] = df["policy"].astype("string")
     return df

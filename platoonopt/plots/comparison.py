@@ -28,6 +28,12 @@ SUMMARY_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("solver_failures", "failures", "{:.0f}"),
     ("collisions", "collisions", "{:.1f}"),
 )
+#: Columns added after fuel when travel time has a value (``value_of_time_g_per_s`` > 0).
+TIME_COST_COLUMNS: tuple[tuple[str, str, str], ...] = (
+    ("time_cost_g", "time_cost_g", "{:.0f}"),
+    ("total_cost_g", "cost_g", "{:.0f}"),
+    ("cost_saving_vs_none_pct", "cost_sav_%", "{:+.2f}"),
+)
 #: Columns added after the fuel saving when the trucks are electric.
 ENERGY_COLUMNS: tuple[tuple[str, str, str], ...] = (
     ("total_energy_wh", "energy_wh", "{:.0f}"),
@@ -49,6 +55,8 @@ def table_cells(result: Any) -> tuple[list[str], list[list[str]]]:
     columns = SUMMARY_COLUMNS
     if "total_energy_wh" in result.summary.columns:
         columns = (*SUMMARY_COLUMNS[:3], *ENERGY_COLUMNS, *SUMMARY_COLUMNS[3:])
+    if value_of_time(result) > 0:
+        columns = (*columns[:3], *TIME_COST_COLUMNS, *columns[3:])
     rows = [
         [str(r["policy"]), *(cell(r[key], fmt) for key, _, fmt in columns)]
         for r in result.summary.to_dict(orient="records")
@@ -78,9 +86,22 @@ def notes(result: Any) -> list[str]:
             if result.best_at_grid_top
             else []
         ),
+        *(
+            [
+                f"time_cost_g = {value_of_time(result):g} g/s × the controlled trucks' travel time; "
+                "cost_g = fuel_g + time_cost_g, which threshold_best and the analytic thresholds minimise"
+            ]
+            if value_of_time(result) > 0
+            else []
+        ),
         "saving_% compares total fuel over the window; done_sav_% only the trips completed under every "
         "policy (a fixed window charges policies that move vehicles faster for the extra distance)",
     ]
+
+
+def value_of_time(result: Any) -> float:
+    """The comparison's ``value_of_time_g_per_s`` (0 when its parameters do not set it)."""
+    return float(result.inputs.get("params", {}).get("value_of_time_g_per_s", 0.0))
 
 
 def cell(value: Any, fmt: str) -> str:

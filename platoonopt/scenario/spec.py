@@ -276,7 +276,7 @@ def _parse_params(top: _Table, junction_ids: tuple[str, ...]) -> tuple[RunParams
         return RunParams(), ()
     table = top.sub("params")
     defaults = RunParams()
-    names = {f.name for f in fields(RunParams)} - {"junction_thresholds_s"}
+    names = {f.name for f in fields(RunParams)} - {"junction_thresholds_s", "junction_thresholds_s_by_size"}
     flat: dict[str, object] = {}
     for key in table.data:
         if key == "junction_thresholds_s":
@@ -284,10 +284,18 @@ def _parse_params(top: _Table, junction_ids: tuple[str, ...]) -> tuple[RunParams
             for jid in thresholds.data:
                 flat[f"threshold_s.{jid}"] = thresholds.num(jid)
             continue
-        base = "threshold_s" if key.startswith("threshold_s.") else key
+        if key == "junction_thresholds_s_by_size":
+            tables = table.sub(key)
+            for jid in tables.data:
+                flat[f"threshold_s_by_size.{jid}"] = tables.get(jid, (list, str))
+            continue
+        base = key.split(".", 1)[0] if key.startswith(("threshold_s.", "threshold_s_by_size.")) else key
         if base not in names:
-            table.fail(key, f"unknown parameter; known: {', '.join(sorted(names))}, junction_thresholds_s")
-        if base == "threshold_s" and isinstance(table.data[key], str):
+            known = f"{', '.join(sorted(names))}, junction_thresholds_s, junction_thresholds_s_by_size"
+            table.fail(key, f"unknown parameter; known: {known}")
+        if base == "threshold_s_by_size":
+            flat[key] = table.get(key, (list, str))  # a list of seconds, or "auto"
+        elif base == "threshold_s" and isinstance(table.data[key], str):
             flat[key] = table.get(key, str)  # "auto"; anything else fails below with the allowed range
         else:
             flat[key] = table.get(key, str) if isinstance(getattr(defaults, base), str) else table.num(key)

@@ -4,7 +4,9 @@ Each junction's D1 and D2 are the zones of the built network (the cruising zone 
 network ends), its truck rate the scenario's flows through either approach over the demand window
 times ``cav_ratio``; :func:`platoonopt.analysis.closed_loop.closed_loop_threshold` then gives the
 threshold. :meth:`ScenarioThresholds.overrides` turns the result into ``threshold_s.<J>`` parameters,
-which is how ``threshold_s = "auto"`` is resolved before a run.
+which is how ``threshold_s = "auto"`` is resolved before a run. With ``by_size``, each junction also
+gets its thresholds by platoon position (:mod:`platoonopt.analysis.size_thresholds`), which resolve
+``threshold_s_by_size = "auto"`` (:meth:`ScenarioThresholds.size_overrides`).
 """
 
 from __future__ import annotations
@@ -37,11 +39,14 @@ class JunctionThreshold:
     d2_m: float
     truck_rate_vph: float
     truck_rate_vph_by_branch: Mapping[str, float] = field(default_factory=dict)
+    thresholds_s_by_size: tuple[float, ...] = ()
+    expected_cost_g_per_truck_by_size: float | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(
             self, "truck_rate_vph_by_branch", MappingProxyType(dict(self.truck_rate_vph_by_branch))
         )
+        object.__setattr__(self, "thresholds_s_by_size", tuple(self.thresholds_s_by_size))
 
     def as_dict(self) -> dict[str, object]:
         return {
@@ -52,6 +57,14 @@ class JunctionThreshold:
             "d2_m": self.d2_m,
             "truck_rate_vph": self.truck_rate_vph,
             "truck_rate_vph_by_branch": dict(self.truck_rate_vph_by_branch),
+            **(
+                {
+                    "thresholds_s_by_size": list(self.thresholds_s_by_size),
+                    "expected_cost_g_per_truck_by_size": self.expected_cost_g_per_truck_by_size,
+                }
+                if self.expected_cost_g_per_truck_by_size is not None
+                else {}
+            ),
         }
 
 
@@ -70,6 +83,14 @@ class ScenarioThresholds:
         """``{"threshold_s.J1": r1, ...}``: parameters that make a run use these thresholds."""
         return {f"threshold_s.{jid}": j.optimal_threshold_s for jid, j in self.junctions.items()}
 
+    def size_overrides(self) -> dict[str, list[float]]:
+        """``{"threshold_s_by_size.J1": [r(1), r(2), ...], ...}`` (computed with ``by_size``; a
+        junction that never coordinates gets ``[0]``)."""
+        return {
+            f"threshold_s_by_size.{jid}": [round(r, 2) for r in j.thresholds_s_by_size] or [0.0]
+            for jid, j in self.junctions.items()
+        }
+
     def as_dict(self) -> dict[str, object]:
         return {
             "scenario": self.scenario,
@@ -78,10 +99,12 @@ class ScenarioThresholds:
         }
 
 
-def scenario_thresholds(scenario: Scenario) -> ScenarioThresholds:
+def scenario_thresholds(scenario: Scenario, by_size: bool = False) -> ScenarioThresholds:
     """The closed-loop threshold of every junction of ``scenario`` (built once, seed 0, in a
-    temporary folder: geometry and flows do not depend on the seed)."""
+    temporary folder: geometry and flows do not depend on the seed); with ``by_size`` also its
+    thresholds by platoon position."""
     from platoonopt.analysis.closed_loop import ClosedLoopJunction, closed_loop_threshold
+    from platoonopt.analysis.size_thresholds import closed_loop_size_thresholds
     from platoonopt.fuel import FuelModel
     from platoonopt.scenario.build import build, demand_flows
     from platoonopt.scenario.network import read_network
@@ -102,11 +125,23 @@ def scenario_thresholds(scenario: Scenario) -> ScenarioThresholds:
         rate = sum(by_branch.values())
         if rate <= 0.0 or d2_m <= 0.0 or params.max_platoon_size < 2:
             out[layout.junction_id] = JunctionThreshold(
-                layout.junction_id, 0.0, "never", 0.0, d1_m, d2_m, rate, by_branch
+                layout.junction_id,
+                0.0,
+                "never",
+                0.0,
+                d1_m,
+                d2_m,
+                rate,
+                by_branch,
+                (),
+                0.0 if by_size else None,
             )
             continue
         junction = ClosedLoopJunction.from_params(params, d1_m=d1_m, d2_m=d2_m, arrival_rate_vph=rate)
         res = closed_loop_threshold(fuel_model, junction)
+        sized = (
+            closed_loop_size_thresholds(fuel_model, junction, res.optimal_threshold_s) if by_size else None
+        )
         out[layout.junction_id] = JunctionThreshold(
             layout.junction_id,
             res.optimal_threshold_s,
@@ -116,6 +151,8 @@ def scenario_thresholds(scenario: Scenario) -> ScenarioThresholds:
             d2_m,
             rate,
             by_branch,
+            sized.thresholds_s if sized is not None else (),
+            sized.expected_cost_g_per_vehicle if sized is not None else None,
         )
     return ScenarioThresholds(scenario.name, fuel_model.emission_class, out)
 
@@ -130,27 +167,39 @@ def resolve_auto(scenario: Scenario, auto_keys: tuple[str, ...]) -> Scenario:
     """``scenario`` with the junctions of ``auto_keys`` at their closed-loop thresholds.
 
     ``threshold_s.<J>`` resolves junction J; ``threshold_s`` every junction that has no threshold of
-    its own yet (numbers given per junction win).
+    its own yet (numbers given per junction win). ``threshold_s_by_size`` and
+    ``threshold_s_by_size.<J>`` likewise, to the thresholds by platoon position.
     """
     ids = scenario.junction_ids
-    wanted: set[str] = set()
+    params = scenario.params
+    wanted: dict[str, set[str]] = {"threshold_s": set(), "threshold_s_by_size": set()}
     for key in auto_keys:
-        if key == "threshold_s":
-            wanted.update(j for j in ids if j not in scenario.params.junction_thresholds_s)
+        base, _, jid = key.partition(".")
+        if not jid:
+            own = (
+                params.junction_thresholds_s
+                if base == "threshold_s"
+                else params.junction_thresholds_s_by_size
+            )
+            wanted[base].update(j for j in ids if j not in own)
+        elif jid not in ids:
+            raise ConfigError(key, f"unknown junction {jid!r}; known: {', '.join(ids)}")
         else:
-            jid = key.split(".", 1)[1]
-            if jid not in ids:
-                raise ConfigError(key, f"unknown junction {jid!r}; known: {', '.join(ids)}")
-            wanted.add(jid)
-    if not wanted:
+            wanted[base].add(jid)
+    if not any(wanted.values()):
         return scenario
-    resolved = scenario_thresholds(scenario).overrides()
-    chosen = {k: v for k, v in resolved.items() if k.split(".", 1)[1] in wanted}
-    return replace(scenario, params=scenario.params.with_overrides(chosen, junction_ids=ids))
+    result = scenario_thresholds(scenario, by_size=bool(wanted["threshold_s_by_size"]))
+    resolved = (
+        {**result.overrides(), **result.size_overrides()}
+        if wanted["threshold_s_by_size"]
+        else result.overrides()
+    )
+    chosen = {k: v for k, v in resolved.items() if k.split(".", 1)[1] in wanted[k.split(".", 1)[0]]}
+    return replace(scenario, params=params.with_overrides(chosen, junction_ids=ids))
 
 
 def _is_threshold_key(key: str) -> bool:
-    return key == "threshold_s" or key.startswith("threshold_s.")
+    return key.split(".", 1)[0] in ("threshold_s", "threshold_s_by_size")
 
 
 def _is_auto(value: object) -> bool:

@@ -274,6 +274,7 @@ def control_context(built: BuiltScenario, params: RunParams, seed: int) -> Contr
             d2_m=j.d2_m,
             threshold_s=params.threshold_for(j.junction_id),
             downstream_m=dict(j.downstream_m),
+            threshold_s_by_size=params.threshold_size_for(j.junction_id),
         )
         for j in built.junctions
     )
@@ -293,6 +294,7 @@ def control_context(built: BuiltScenario, params: RunParams, seed: int) -> Contr
         r2_m=params.r2_m,
         platoon_gap_s=params.platoon_gap_s,
         max_platoon_size=params.max_platoon_size,
+        value_of_time_g_per_s=params.value_of_time_g_per_s,
     )
 
 

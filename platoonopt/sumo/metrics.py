@@ -227,6 +227,11 @@ def summary(
         "wall_time_s": float(wall_time_s),
         "controller_wall_s": float(loop.controller_wall_s),
     }
+    # travel time of the controlled trucks (unfinished trips up to the end of the run), and what it
+    # costs at the run's value of time: the cost a controller minimises is total_fuel_g + time_cost_g
+    out["cav_travel_time_s"] = float(cav["travel_time_s"].sum())
+    out["time_cost_g"] = float(loop.params.value_of_time_g_per_s * out["cav_travel_time_s"])
+    out["total_cost_g"] = out["total_fuel_g"] + out["time_cost_g"]
     if loop.electric:  # battery energy beside fuel (which the electric trucks do not burn)
         out["total_energy_wh"] = float(vehicles["energy_wh"].sum())
         out["cav_energy_wh"] = float(cav["energy_wh"].sum())
