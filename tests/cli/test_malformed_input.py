@@ -50,7 +50,18 @@ def _set_cases() -> list[Case]:
                     "cav_emission_class",
                 )
             )
-        for item in ("oops", "=5", "no_such_key=1", "threshold_s.J99=5", "threshold_s.J1=-3", "d1_m"):
+        for item in (
+            "oops",
+            "=5",
+            "no_such_key=1",
+            "threshold_s.J99=5",
+            "threshold_s.J1=-3",
+            "d1_m",
+            "threshold_s_by_size=5,x",
+            "threshold_s_by_size=30,-1",
+            "threshold_s_by_size.J99=5",
+            "threshold_s_by_size.J1=" + ",".join(["5"] * 50),
+        ):
             cases.append(
                 Case(
                     (command, SCENARIO, "--set", item, "--out", "{tmp}/out"),

@@ -18,7 +18,7 @@ from platoonopt.sumo.executor import run
 
 SHORT = {"duration_s": 300.0}
 GRID = (0.0, 10.0)
-POLICIES = ["none", "threshold_0", "threshold_10", "threshold_best", "threshold_r*", "mpc"]
+POLICIES = ["none", "threshold_0", "threshold_10", "threshold_best", "threshold_r*", "threshold_size", "mpc"]
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,9 @@ def test_tables_have_one_row_per_policy_and_seed(result) -> None:
     assert res.seeds == (0, 1) and res.threshold_grid_s == GRID
     assert list(res.summary["policy"]) == POLICIES
     runs = res.runs
-    assert len(runs) == 2 * 5  # none, two grid points, r*, mpc; threshold_best is a summary row
+    assert (
+        len(runs) == 2 * 6
+    )  # none, two grid points, r*, threshold_size, mpc; threshold_best is a summary row
     assert set(runs["policy"]) == set(POLICIES) - {"threshold_best"}
     for _, part in runs.groupby("policy"):
         assert sorted(part["seed"]) == [0, 1]
@@ -44,6 +46,12 @@ def test_tables_have_one_row_per_policy_and_seed(result) -> None:
     assert res.analytic["variant"] == "closed-loop"
     assert res.analytic_threshold_s == pytest.approx(res.analytic["optimal_threshold_s"])
     assert res.analytic["by_junction"]["J1"]["optimal_threshold_s"] == res.analytic_threshold_s
+    # heavy trucks: every position's threshold is D1/V0, as the single r*, and the runs agree
+    assert res.analytic["by_size"]["threshold_s_by_size.J1"] == [round(res.analytic_threshold_s, 2)] * 9
+    sized = res.runs[res.runs["policy"] == "threshold_size"].set_index("seed")
+    rstar = res.runs[res.runs["policy"] == "threshold_r*"].set_index("seed")
+    assert (sized["total_fuel_g"] == rstar["total_fuel_g"]).all()
+    assert (sized["controller"] == "threshold-size").all()
 
 
 def test_closed_loop_r_star_runs_per_junction_thresholds_only_when_they_differ() -> None:
@@ -51,9 +59,15 @@ def test_closed_loop_r_star_runs_per_junction_thresholds_only_when_they_differ()
     from platoonopt.params import RunParams
 
     p = RunParams()
-    shared = _policy_grids((0.0, 10.0), 30.0, p, {})
+    sized = {"threshold_s_by_size.J1": [30.0, 20.5], "threshold_s_by_size.J2": [12.0]}
+    shared = _policy_grids((0.0, 10.0), 30.0, p, {}, sized)
     assert shared[1] == {"controller": ["threshold"], "threshold_s": [0.0, 10.0, 30.0]}
-    own = _policy_grids((0.0, 10.0), 30.0, p, {"threshold_s.J1": 30.0, "threshold_s.J2": 12.0})
+    assert shared[2] == {
+        "controller": ["threshold-size"],
+        "threshold_s_by_size.J1": ["30,20.5"],
+        "threshold_s_by_size.J2": ["12"],
+    }
+    own = _policy_grids((0.0, 10.0), 30.0, p, {"threshold_s.J1": 30.0, "threshold_s.J2": 12.0}, sized)
     assert own[1] == {"controller": ["threshold"], "threshold_s": [0.0, 10.0]}
     assert own[2] == {
         "controller": ["threshold"],
@@ -61,7 +75,8 @@ def test_closed_loop_r_star_runs_per_junction_thresholds_only_when_they_differ()
         "threshold_s.J1": [30.0],
         "threshold_s.J2": [12.0],
     }
-    assert [g["controller"] for g in own] == [["none"], ["threshold"], ["threshold"], ["mpc"]]
+    controllers = [g["controller"] for g in own]
+    assert controllers == [["none"], ["threshold"], ["threshold"], ["threshold-size"], ["mpc"]]
 
 
 def test_none_saves_nothing_and_threshold_zero_is_no_coordination(result) -> None:
@@ -166,6 +181,34 @@ def test_within_one_grid_step_reads_the_grid_neighbours(result) -> None:
     assert edge.analytic_within_one_grid_step
     assert edge.best_at_grid_top and not at.best_at_grid_top
     assert edge.to_json_dict()["best_threshold_at_grid_top"] is True
+
+
+def test_a_value_of_time_shows_both_parts_of_the_cost(result) -> None:
+    from platoonopt.plots.comparison import table_cells
+
+    res, _ = result
+    header, _ = table_cells(res)
+    assert "time_cost_g" not in header and "cost_g" not in header  # fuel alone: the usual table
+    priced = compare(
+        "single-junction",
+        seeds=[0],
+        overrides={**SHORT, "value_of_time_g_per_s": 1.5},
+        threshold_grid_s=(10.0,),
+        workers=2,
+    )
+    header, rows = table_cells(priced)
+    assert header[header.index("fuel_g") + 1 : header.index("fuel_g") + 3] == ["time_cost_g", "cost_g"]
+    runs = priced.runs
+    assert np.allclose(runs["time_cost_g"], 1.5 * runs["cav_travel_time_s"])
+    assert np.allclose(runs["total_cost_g"], runs["total_fuel_g"] + runs["time_cost_g"])
+    assert (runs["cav_travel_time_s"] > 0).all()
+    # the same trips and fuel as unpriced runs: the value of time changes what the thresholds are,
+    # not how a given threshold drives
+    plain = res.runs[(res.runs["policy"] == "threshold_10") & (res.runs["seed"] == 0)].iloc[0]
+    row = runs[runs["policy"] == "threshold_10"].iloc[0]
+    assert row["total_fuel_g"] == plain["total_fuel_g"]
+    best = priced.policy("threshold_best")
+    assert best["total_cost_g"] == pytest.approx(best["total_fuel_g"] + best["time_cost_g"])
 
 
 def test_route_file_gives_every_vehicle_its_edges(tmp_path) -> None:

@@ -73,3 +73,37 @@ def test_a_scenario_file_may_ask_for_auto(tmp_path):
     path.write_text(text.replace('"auto"', '"soon"'), encoding="utf-8")
     with pytest.raises(ConfigError, match="threshold_s"):
         load_scenario(path)
+
+
+CARS = {"cav_emission_class": "HBEFA3/PC_G_EU4", "v0_mps": 25, "v_cap_mps": 33, "platoon_gap_s": 1.4}
+
+
+def test_auto_tables_by_platoon_position_and_numbers_win():
+    resolved = load_scenario("single-junction", {**CARS, "d2_m": 5000, "threshold_s_by_size": "auto"})
+    table = resolved.params.threshold_size_for("J1")
+    assert len(table) == resolved.params.max_platoon_size - 1
+    assert table[0] > table[-1] > 0.0  # cars: the chain's drift lowers the later positions' thresholds
+    assert resolved.params.threshold_for("J1") == 10.0  # the single threshold is left alone
+    explicit = load_scenario(
+        "single-junction", {"threshold_s_by_size": "auto", "threshold_s_by_size.J1": "9,8"}
+    )
+    assert explicit.params.threshold_size_for("J1") == (9.0, 8.0)
+    with pytest.raises(ConfigError, match="threshold_s_by_size.J9"):
+        load_scenario("single-junction", {"threshold_s_by_size.J9": "auto"})
+
+
+def test_a_scenario_file_may_give_a_table(tmp_path):
+    from platoonopt.resources import scenarios_dir
+
+    text = (scenarios_dir() / "single-junction.toml").read_text(encoding="utf-8")
+    text = text.replace("threshold_s = 10.0", "threshold_s = 10.0\nthreshold_s_by_size = [30, 20, 12.5]")
+    text = text.replace('od_file = "i210_od.csv"', f'od_file = "{scenarios_dir() / "i210_od.csv"}"')
+    path = tmp_path / "table.toml"
+    path.write_text(text, encoding="utf-8")
+    params = load_scenario(path).params
+    assert params.threshold_size_for("J1") == (30.0, 20.0, 12.5)
+    assert params.as_dict()["threshold_s_by_size"] == "30.0,20.0,12.5"
+    assert params.with_overrides(params.as_dict()) == params  # the table reads back exactly
+    path.write_text(text.replace("[30, 20, 12.5]", "[30, -2]"), encoding="utf-8")
+    with pytest.raises(ConfigError, match="threshold_s_by_size"):
+        load_scenario(path)
