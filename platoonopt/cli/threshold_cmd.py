@@ -150,6 +150,12 @@ def register(subparsers: Any) -> None:
         f"demand ({options.SCENARIO_HELP}); takes --set, ignores the pair options above",
     )
     options.add_set_option(parser, "parameter of --scenario (repeatable), e.g. d2_m=5000")
+    parser.add_argument(
+        "--by-size",
+        action="store_true",
+        help="with --scenario: also each junction's thresholds by platoon position r(1), r(2), ... "
+        "(threshold_s_by_size=auto of --controller threshold-size)",
+    )
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     parser.add_argument("--plot", metavar="FILE.png", default=None, help="also draw ΔTC(h) to this file")
     parser.set_defaults(func=run)
@@ -163,7 +169,8 @@ def _run_scenario(args: argparse.Namespace) -> int:
 
     if args.plot is not None:
         raise ConfigError("--plot", "draws the pair table; it does not combine with --scenario")
-    result = scenario_thresholds(load_scenario(args.scenario, parse_set_options(args.overrides)))
+    scenario = load_scenario(args.scenario, parse_set_options(args.overrides))
+    result = scenario_thresholds(scenario, by_size=args.by_size)
     if args.json:
         print(json.dumps(jsonable(result.as_dict()), indent=2, allow_nan=False))
         return 0
@@ -173,6 +180,11 @@ def _run_scenario(args: argparse.Namespace) -> int:
             f"  {jid}: r = {j.optimal_threshold_s:.2f} s ({j.case}); D1 {j.d1_m:.0f} m, D2 {j.d2_m:.0f} m, "
             f"{j.truck_rate_vph:.0f} trucks/h, {j.expected_cost_g_per_truck:+.2f} g per truck"
         )
+        if j.expected_cost_g_per_truck_by_size is not None:
+            table = ", ".join(f"{r:.2f}" for r in j.thresholds_s_by_size) or "-"
+            print(
+                f"      by position r(1..): {table} s; {j.expected_cost_g_per_truck_by_size:+.2f} g per truck"
+            )
     return 0
 
 
@@ -207,6 +219,10 @@ def run(args: argparse.Namespace) -> int:
         return _run_scenario(args)
     if args.overrides:
         raise ConfigError("--set", "sets parameters of --scenario; give a scenario or use the pair options")
+    if args.by_size:
+        raise ConfigError(
+            "--by-size", "gives the thresholds by platoon position of --scenario; give a scenario"
+        )
     values = _validate(args)
     if args.plot is not None:
         from platoonopt.plots.save import check_figure_path
