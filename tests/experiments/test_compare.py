@@ -197,7 +197,8 @@ def test_a_value_of_time_shows_both_parts_of_the_cost(result) -> None:
         workers=2,
     )
     header, rows = table_cells(priced)
-    assert header[header.index("fuel_g") + 1 : header.index("fuel_g") + 3] == ["time_cost_g", "cost_g"]
+    at = header.index("fuel_g")
+    assert header[at : at + 5] == ["fuel_g", "saving_%", "time_cost_g", "cost_g", "cost_sav_%"]
     runs = priced.runs
     assert np.allclose(runs["time_cost_g"], 1.5 * runs["cav_travel_time_s"])
     assert np.allclose(runs["total_cost_g"], runs["total_fuel_g"] + runs["time_cost_g"])
