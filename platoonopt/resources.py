@@ -1,7 +1,7 @@
-"""Locate the data shipped with the package (``models/`` and ``scenarios/``).
+"""Locate the data shipped with the package (``models/``, ``scenarios/``, ``examples/custom-network``).
 
 In a source checkout or an editable install the folders sit at the repository top level; a built
-wheel carries them as ``platoonopt/_data/{models,scenarios}``.
+wheel carries them as ``platoonopt/_data/{models,scenarios,examples}``.
 """
 
 from __future__ import annotations
@@ -31,3 +31,8 @@ def models_dir() -> Path:
 def scenarios_dir() -> Path:
     """Folder of shipped scenario definitions and their O-D tables."""
     return _data_dir("scenarios")
+
+
+def examples_dir() -> Path:
+    """Folder of shipped examples (a wheel carries ``custom-network``, which ``validate`` runs)."""
+    return _data_dir("examples")

@@ -16,7 +16,13 @@ time on the road (c0 per second for HBEFA3 heavy-duty trucks). This module model
 - the maneuver's fuel against driving the same road at V0 (:func:`maneuver_fuel_g`) is the paper's
   complete ΔF1 when the maneuver ends at the junction, and includes the chase after it otherwise;
 - the member is platooned, and credited η·θ per metre (paper's ΔF2), for the part of D2 after the
-  maneuver ends (:func:`platooned_distance_m`); a chase still open at the end of D2 is released there.
+  maneuver ends (:func:`platooned_distance_m`); a chase still open at the end of D2 is released there;
+- only where its settled gap is within r2 (:func:`settled_gap_m`): SUMO's CACC model keeps its time gap
+  behind a CACC predecessor but falls back to ACC behind the platoon leader, so a first follower
+  whose ACC gap exceeds r2 (at high V0) is never platooned and earns no credit;
+- a link that joins trucks from the two approaches merges at the junction at the planned spacing
+  ``gap_s``; where that leaves less than the secure gap SUMO's lane changer needs, the rear truck (and
+  every member behind it) dips in speed to open it (:func:`merge_dip_mps`, :func:`merge_dip_fuel_g`).
 
 Chains under Poisson arrivals and the expected cost per vehicle are those of
 :mod:`platoonopt.analysis.arrivals`, with this member cost in place of the paper's.
@@ -24,6 +30,7 @@ Chains under Poisson arrivals and the expected cost per vehicle are those of
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING
 
@@ -47,9 +54,14 @@ __all__ = [
     "closed_loop_member_cost_fn",
     "closed_loop_terms",
     "closed_loop_threshold",
+    "credited",
+    "cross_share",
     "maneuver_distance_m",
     "maneuver_fuel_g",
+    "merge_dip_fuel_g",
+    "merge_dip_mps",
     "platooned_distance_m",
+    "settled_gap_m",
     "time_gained_s",
 ]
 
@@ -65,7 +77,8 @@ class ClosedLoopJunction:
     """One junction as the closed loop drives it: geometry, speeds, trucks and their platoon rules.
 
     ``d1_m`` and ``d2_m`` are the coordination and cruising zones as the built network has them;
-    ``arrival_rate_vph`` the controlled trucks per hour over both approaches; the rest as in
+    ``arrival_rate_vph`` the controlled trucks per hour over both approaches; ``cross_share`` the
+    probability that consecutive trucks come from different approaches (:func:`cross_share`); the rest as in
     :class:`~platoonopt.params.RunParams` (``gap_s`` is ``platoon_gap_s``). Validated on construction.
     """
 
@@ -79,6 +92,8 @@ class ClosedLoopJunction:
     decel_mps2: float = _DEFAULTS.decel_mps2
     gap_s: float = _DEFAULTS.platoon_gap_s
     max_platoon_size: int = _DEFAULTS.max_platoon_size
+    r2_m: float = _DEFAULTS.r2_m
+    cross_share: float = 0.0
 
     def __post_init__(self) -> None:
         values = checked_inputs(
@@ -94,6 +109,9 @@ class ClosedLoopJunction:
         values["arrival_rate_vph"] = check_range(
             "arrival_rate_vph", self.arrival_rate_vph, 0.0, 36000.0, lo_open=True
         )
+        b = BOUNDS["r2_m"]
+        values["r2_m"] = check_range("r2_m", self.r2_m, b.lo, b.hi, lo_open=b.lo_open)
+        values["cross_share"] = check_range("cross_share", self.cross_share, 0.0, 1.0)
         size = check_range("max_platoon_size", self.max_platoon_size, 2, BOUNDS["max_platoon_size"].hi)
         if size != int(size):
             raise ConfigError("max_platoon_size", f"expected an integer, got {self.max_platoon_size!r}")
@@ -102,12 +120,20 @@ class ClosedLoopJunction:
 
     @classmethod
     def from_params(
-        cls, params: RunParams, *, d1_m: float, d2_m: float, arrival_rate_vph: float
+        cls,
+        params: RunParams,
+        *,
+        d1_m: float,
+        d2_m: float,
+        arrival_rate_vph: float,
+        cross_share: float = 0.0,
     ) -> ClosedLoopJunction:
         """A junction of this geometry and truck rate under run parameters ``params``."""
-        shared = ("v0_mps", "v_cap_mps", "eta", "accel_mps2", "decel_mps2", "max_platoon_size")
+        shared = ("v0_mps", "v_cap_mps", "eta", "accel_mps2", "decel_mps2", "max_platoon_size", "r2_m")
         values = {name: getattr(params, name) for name in shared}
-        return cls(d1_m, d2_m, arrival_rate_vph, gap_s=params.platoon_gap_s, **values)
+        return cls(
+            d1_m, d2_m, arrival_rate_vph, gap_s=params.platoon_gap_s, cross_share=cross_share, **values
+        )
 
     @property
     def t0_s(self) -> float:
@@ -200,6 +226,65 @@ def platooned_distance_m(distance_m: ArrayLike, d1_m: float, d2_m: float) -> np.
     return np.clip(d1_m + d2_m - np.asarray(distance_m, dtype=float), 0.0, d2_m)
 
 
+def settled_gap_m(k: int, v0_mps: float, r2_m: float) -> float:
+    """Gap (m, bumper to bumper) at which the k-th member settles behind its predecessor at V0.
+
+    The CACC follower type keeps ``tau·v`` with tau = ``CACC_GAP_FRACTION``·r2/V0 behind a CACC
+    predecessor (members k >= 2), i.e. 0.9·r2; behind the platoon leader, which is not CACC, SUMO's CACC
+    model falls back to ACC and keeps ``ACC_HEADWAY_S``·V0 (member 1). Not in the paper, whose
+    platoon saves η at any gap; the ledger credits a member only within r2
+    (:mod:`platoonopt.sumo.platoons`).
+    """
+    from platoonopt.scenario.demand import ACC_HEADWAY_S, CACC_GAP_FRACTION
+
+    return ACC_HEADWAY_S * v0_mps if k == 1 else CACC_GAP_FRACTION * r2_m
+
+
+def cross_share(rates_vph: Sequence[float]) -> float:
+    """Probability that two consecutive trucks come from different approaches: 1 − Σ p_i², p_i each
+    approach's share of the trucks (independent Poisson streams). Zero with one approach."""
+    rates = np.asarray(rates_vph, dtype=float)
+    total = float(rates.sum())
+    return 0.0 if total <= 0.0 else float(1.0 - np.sum((rates / total) ** 2))
+
+
+def merge_dip_mps(v0_mps: float, gap_s: float, a: float, b: float) -> float:
+    """Speed dip (m/s) of a truck that merges ``gap_s`` behind a truck from the other approach.
+
+    The pair reaches the junction ``gap_s`` apart (front to front), a bumper gap of
+    gap_s·V0 − length − minGap; SUMO's lane changer merges only with the secure gap, about tau·V0 for
+    equal speeds (Krauss, the plain truck type), so the rear truck falls back by the difference,
+    Δx = tau·V0 + minGap + length − gap_s·V0, i.e. Δt = Δx/V0 of time. Losing Δt with a dip down at
+    b and back up at a takes a dip of depth w = sqrt(2·V0·Δt/α), α = 1/a + 1/b (the time a triangular
+    dip loses is α·w²/(2·V0)). Zero when the planned spacing already merges cleanly. Not in the paper,
+    whose trucks merge without interaction.
+    """
+    from platoonopt.scenario.demand import TRUCK_LENGTH_M, TRUCK_MIN_GAP_M, TRUCK_TAU_S
+
+    short_m = TRUCK_TAU_S * v0_mps + TRUCK_MIN_GAP_M + TRUCK_LENGTH_M - gap_s * v0_mps
+    if short_m <= 0.0:
+        return 0.0
+    alpha = 1.0 / a + 1.0 / b
+    return float(min(np.sqrt(2.0 * short_m / alpha), v0_mps))
+
+
+def merge_dip_fuel_g(integ: FuelIntegrator, dip_mps: float, v0_mps: float, a: float, b: float) -> float:
+    """Fuel (g) of a dip from V0 down at b to V0 − ``dip_mps`` and back up at a, against driving the
+    same road at V0 (so the time it loses is paid at the dip's rates)."""
+    if dip_mps <= 0.0:
+        return 0.0
+    low = v0_mps - dip_mps
+    down = (integ.antiderivative(v0_mps, -b) - integ.antiderivative(low, -b)) / b
+    up = (integ.antiderivative(v0_mps, a) - integ.antiderivative(low, a)) / a
+    road_m = (v0_mps**2 - low**2) * (1.0 / a + 1.0 / b) / 2.0
+    return float((up + down) / 1000.0 - integ.cruise_g(v0_mps, road_m / v0_mps))
+
+
+def credited(k: int, v0_mps: float, r2_m: float) -> bool:
+    """Whether the k-th member, once settled, is within r2 of its predecessor (earns the η credit)."""
+    return settled_gap_m(k, v0_mps, r2_m) <= r2_m
+
+
 # ---------------------------------------------------------------------- member cost
 @dataclass(frozen=True)
 class _Terms:
@@ -208,6 +293,7 @@ class _Terms:
     platooned_m: np.ndarray
     maneuver_g: np.ndarray
     credit_g: np.ndarray
+    merge_g: float
 
 
 def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, theta: float) -> _Terms:
@@ -220,8 +306,11 @@ def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, 
     x = np.maximum(maneuver_distance_m(t, v0, vf, a, b) * (1.0 + _SLACK), j.d1_m)
     x = np.minimum(x, x_cap * (1.0 + _SLACK))
     fuel = maneuver_fuel_g(integ, t, x, j.d1_m, v0, vf, a, b)
-    plat = platooned_distance_m(x, j.d1_m, j.d2_m)
-    return _Terms(t, x, plat, fuel, -j.eta * theta * plat)
+    plat = platooned_distance_m(x, j.d1_m, j.d2_m) * credited(k, v0, j.r2_m)
+    # Member k dips when any of the k links ahead of it (its own included) merges two approaches.
+    dips = 1.0 - (1.0 - j.cross_share) ** k
+    merge = dips * merge_dip_fuel_g(integ, merge_dip_mps(v0, j.gap_s, a, b), v0, a, b)
+    return _Terms(t, x, plat, fuel, -j.eta * theta * plat, merge)
 
 
 def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJunction) -> MemberCost:
@@ -236,14 +325,14 @@ def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJuncti
 
     def cost(s: np.ndarray, k: int) -> np.ndarray:
         terms = _terms(junction, integ, np.asarray(s, dtype=float), k, theta)
-        return terms.maneuver_g + terms.credit_g
+        return terms.maneuver_g + terms.credit_g + terms.merge_g
 
     return cost
 
 
 def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: ArrayLike, k: int = 1):
     """One row per headway: ``headway_s, time_gained_s, maneuver_m, platooned_m, maneuver_g, credit_g,
-    cost_g`` for the k-th member (a ``pandas.DataFrame``); the split behind :func:`closed_loop_cost_g`."""
+    merge_g, cost_g`` for the k-th member (a ``pandas.DataFrame``); the split behind :func:`closed_loop_cost_g`."""
     import pandas as pd
 
     s = np.atleast_1d(np.asarray(s_s, dtype=float))
@@ -257,7 +346,8 @@ def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: 
             "platooned_m": t.platooned_m,
             "maneuver_g": t.maneuver_g,
             "credit_g": t.credit_g,
-            "cost_g": t.maneuver_g + t.credit_g,
+            "merge_g": np.full(s.shape, t.merge_g),
+            "cost_g": t.maneuver_g + t.credit_g + t.merge_g,
         }
     )
 

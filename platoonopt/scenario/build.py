@@ -51,7 +51,9 @@ def demand_flows(scenario: Scenario, net: Any) -> tuple[demand.Flow, ...]:
     return tuple(flows)
 
 
-def _speed_limit_mps(scenario: Scenario, net: Any) -> float:
+def speed_limit_mps(scenario: Scenario, net: Any) -> float:
+    """The speed limit (m/s) the trucks' speed factor refers to: no truck drives faster (SUMO caps the
+    desired speed of a commanded truck, speed factor 1, at the lane's limit)."""
     if isinstance(scenario.network, corridor.Corridor):
         return scenario.network.speed_limit_mps
     if scenario.network.speed_limit_mps is not None:
@@ -136,7 +138,7 @@ def _write_inputs(scenario: Scenario, tmp: Path, seed: int, emissions_output: bo
             departures,
             routes,
             params,
-            _speed_limit_mps(scenario, net),
+            speed_limit_mps(scenario, net),
             {rid: network.rightmost_through_lane(net, edges) for rid, edges in routes.items()},
         )
     )

@@ -28,9 +28,16 @@ CAV_TYPE_ID = "cav"
 CACC_TYPE_ID = "cav_cacc"
 #: A CACC follower's equilibrium gap at V0, as a fraction of r2.
 CACC_GAP_FRACTION = 0.9
+#: Time gap (s) SUMO's CACC model keeps behind a leader that is not CACC (it falls back to ACC; SUMO's
+#: default ``tauCACCToACC``, which the CACC type leaves as it is): a platoon's first follower.
+ACC_HEADWAY_S = 1.0
 BACKGROUND_TYPE_ID = "bg"
 #: Truck length (m): a tractor with a 53 ft semi-trailer.
 TRUCK_LENGTH_M = 16.5
+#: SUMO's defaults for the plain truck type, which leaves them as they are: Krauss time gap ``tau`` (s)
+#: and the standstill gap ``minGap`` (m). A merging truck needs ``tau·v`` clear behind ``minGap``.
+TRUCK_TAU_S = 1.0
+TRUCK_MIN_GAP_M = 2.5
 #: Largest flow of one O-D pair or stream (veh/h): one vehicle every 0.1 s.
 MAX_FLOW_VPH = 36000.0
 
@@ -183,8 +190,9 @@ def vtype_elements(params: RunParams, speed_limit_mps: float) -> list[ET.Element
     truck cruises at exactly V0; ``maxSpeed = v_cap_mps`` so no command can exceed V̂f; no lane changes
     for speed gain (a catching-up follower stays behind the leader it targets). The CACC follower type
     differs only in its car-following model, with a time gap
-    ``tau = CACC_GAP_FRACTION * r2_m / v0_mps`` (SUMO's CACC keeps a gap of ``tau * v``: at V0 that is
-    inside r2 with a margin, so a settled follower counts as platooned however its gap rounds).
+    ``tau = CACC_GAP_FRACTION * r2_m / v0_mps`` (SUMO's CACC keeps a gap of ``tau * v`` behind a CACC
+    predecessor: at V0 that is inside r2 with a margin, so a settled follower counts as platooned however
+    its gap rounds). Behind the platoon leader, which drives the plain type, it keeps ``ACC_HEADWAY_S · v``.
     Background cars keep SUMO's passenger defaults (``speedDev`` 0.1, seeded). The trucks' emission
     attributes come from :func:`truck_powertrain`. With the electric powertrain the drafting band
     types of :mod:`platoonopt.scenario.drafting` follow the two truck types.

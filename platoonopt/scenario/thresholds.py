@@ -9,6 +9,8 @@ which is how ``threshold_s = "auto"`` is resolved before a run.
 
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import tempfile
 from collections.abc import Mapping
@@ -81,16 +83,19 @@ class ScenarioThresholds:
 def scenario_thresholds(scenario: Scenario) -> ScenarioThresholds:
     """The closed-loop threshold of every junction of ``scenario`` (built once, seed 0, in a
     temporary folder: geometry and flows do not depend on the seed)."""
-    from platoonopt.analysis.closed_loop import ClosedLoopJunction, closed_loop_threshold
+    from platoonopt.analysis.closed_loop import ClosedLoopJunction, closed_loop_threshold, cross_share
     from platoonopt.fuel import FuelModel
-    from platoonopt.scenario.build import build, demand_flows
+    from platoonopt.scenario.build import build, demand_flows, speed_limit_mps
     from platoonopt.scenario.network import read_network
 
     params = scenario.params
     fuel_model = FuelModel.from_sumo(params.cav_emission_class)
     with tempfile.TemporaryDirectory(prefix="platoonopt-thresholds-") as tmp:
         built = build(scenario, Path(tmp) / "built", seed=0)
-        flows = demand_flows(scenario, read_network(built.net_file))
+        net = read_network(built.net_file)
+        flows = demand_flows(scenario, net)
+        # A commanded truck drives at most the lane's limit, whatever V̂f says.
+        v_cap_mps = min(params.v_cap_mps, speed_limit_mps(scenario, net))
     out: dict[str, JunctionThreshold] = {}
     for layout in built.junctions:
         d1_m, d2_m = zone_lengths_m(layout)
@@ -105,7 +110,11 @@ def scenario_thresholds(scenario: Scenario) -> ScenarioThresholds:
                 layout.junction_id, 0.0, "never", 0.0, d1_m, d2_m, rate, by_branch
             )
             continue
-        junction = ClosedLoopJunction.from_params(params, d1_m=d1_m, d2_m=d2_m, arrival_rate_vph=rate)
+        junction = ClosedLoopJunction.from_params(
+            params, d1_m=d1_m, d2_m=d2_m, arrival_rate_vph=rate, cross_share=cross_share(list(by_branch.values()))
+        )
+        if v_cap_mps < junction.v_cap_mps and v_cap_mps > junction.v0_mps:
+            junction = dataclasses.replace(junction, v_cap_mps=v_cap_mps)
         res = closed_loop_threshold(fuel_model, junction)
         out[layout.junction_id] = JunctionThreshold(
             layout.junction_id,
