@@ -332,7 +332,8 @@ def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJuncti
 
 def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: ArrayLike, k: int = 1):
     """One row per headway: ``headway_s, time_gained_s, maneuver_m, platooned_m, maneuver_g, credit_g,
-    merge_g, cost_g`` for the k-th member (a ``pandas.DataFrame``); the split behind :func:`closed_loop_cost_g`."""
+    merge_g, cost_g`` for the k-th member (a ``pandas.DataFrame``); the split behind
+    :func:`closed_loop_cost_g`."""
     import pandas as pd
 
     s = np.atleast_1d(np.asarray(s_s, dtype=float))

@@ -15,7 +15,16 @@ from collections.abc import Sequence
 from platoonopt.errors import PlatoonoptError
 
 #: Subcommand modules, in the order ``--help`` lists them.
-SUBCOMMANDS: tuple[str, ...] = ("threshold", "build", "run", "compare", "validate", "sweep", "reproduce", "plot")
+SUBCOMMANDS: tuple[str, ...] = (
+    "threshold",
+    "build",
+    "run",
+    "compare",
+    "validate",
+    "sweep",
+    "reproduce",
+    "plot",
+)
 
 
 class OneLineErrorParser(argparse.ArgumentParser):

@@ -260,11 +260,13 @@ def validate(
         raise ConfigError("out", f"{out} exists and is not a folder")
     grid = QUICK_GRID_S if quick else FULL_GRID_S
     extra = dict(overrides or {})
+    # Every case's parameters and r* are checked before the first run, so bad input leaves nothing.
+    runners = [_CaseRuns(case, extra, n_seeds, grid, workers, dask_address, progress) for case in chosen]
+    plans = [runner.plan() for runner in runners]
     results = []
-    for case in chosen:
-        case_out = Path(out) / "cases" / case.name if out is not None else None
-        runner = _CaseRuns(case, extra, n_seeds, grid, workers, dask_address, progress)
-        results.append(runner.run(case_out))
+    for runner, plan in zip(runners, plans, strict=True):
+        case_out = Path(out) / "cases" / runner.case.name if out is not None else None
+        results.append(runner.run(plan, case_out))
     result = ValidationResult(
         cases=tuple(results),
         quick=quick,
@@ -303,15 +305,17 @@ class _CaseRuns:
         merged["threshold_s"] = 0.0  # every junction's threshold comes from the grid or from r*
         return merged
 
-    def run(self, out: Path | None) -> CaseResult:
+    def plan(self) -> dict[str, float]:
+        """Check the case's parameters and solve its analytic r*: junction -> r (s)."""
         from platoonopt.scenario.spec import load_scenario
         from platoonopt.scenario.thresholds import scenario_thresholds
+
+        scen = load_scenario(self.case.scenario_source(), self.overrides())
+        return {j: t.optimal_threshold_s for j, t in scenario_thresholds(scen).junctions.items()}
+
+    def run(self, r_by_junction: Mapping[str, float], out: Path | None) -> CaseResult:
         from platoonopt.sweep.run import sweep
 
-        overrides = self.overrides()
-        source = self.case.scenario_source()
-        scen = load_scenario(source, overrides)
-        r_by_junction = {j: t.optimal_threshold_s for j, t in scenario_thresholds(scen).junctions.items()}
         r_star = {f"threshold_s.{j}": [r] for j, r in r_by_junction.items()}
         grids = [
             {"controller": ["none"]},
@@ -320,10 +324,10 @@ class _CaseRuns:
         ]
         with temporary_folder(out, prefix="platoonopt-validate-") as folder:
             table = sweep(
-                source,
+                self.case.scenario_source(),
                 grids,
                 seeds=self.seeds,
-                overrides=overrides,
+                overrides=self.overrides(),
                 workers=self.workers,
                 dask=self.dask_address,
                 out=folder,
@@ -331,9 +335,12 @@ class _CaseRuns:
             )
         bad = table[table["status"] != "ok"]
         if not bad.empty:
-            again = f"; the runs saved in {out} are reused by the next validate into its folder" if out else ""
+            again = (
+                f"; the runs saved in {out} are reused by the next validate into its folder" if out else ""
+            )
+            first = bad.iloc[0]["error"]
             raise SimulationError(
-                f"case {self.case.name}: {len(bad)} of {len(table)} runs failed: {bad.iloc[0]['error']}{again}"
+                f"case {self.case.name}: {len(bad)} of {len(table)} runs failed: {first}{again}"
             )
         return summarise(self.case, table, self.grid_s, r_by_junction)
 

@@ -73,7 +73,8 @@ def markdown(result: ValidationResult) -> str:
         f"junction's closed-loop threshold), {result.seeds} seeds, {DURATION_S:g} s of demand, every trip "
         "driven to its end. Fuel is the seed mean of total fuel. Lost share = (F(r*) − F(best)) / "
         f"(F(none) − F(best)); target ≤ {100 * LOST_SHARE_TARGET:g} %. 'best r, CI range' spans the grid "
-        f"thresholds whose seed-paired difference to the best has a {CONFIDENCE:.0%} t interval containing 0.",
+        f"thresholds whose seed-paired difference to the best has a {CONFIDENCE:.0%} t interval "
+        "containing 0.",
         "",
         "| " + " | ".join(_HEADER) + " |",
         "|" + "---|" * len(_HEADER),

@@ -10,7 +10,6 @@ which is how ``threshold_s = "auto"`` is resolved before a run.
 from __future__ import annotations
 
 import dataclasses
-
 import math
 import tempfile
 from collections.abc import Mapping
@@ -111,7 +110,11 @@ def scenario_thresholds(scenario: Scenario) -> ScenarioThresholds:
             )
             continue
         junction = ClosedLoopJunction.from_params(
-            params, d1_m=d1_m, d2_m=d2_m, arrival_rate_vph=rate, cross_share=cross_share(list(by_branch.values()))
+            params,
+            d1_m=d1_m,
+            d2_m=d2_m,
+            arrival_rate_vph=rate,
+            cross_share=cross_share(list(by_branch.values())),
         )
         if v_cap_mps < junction.v_cap_mps and v_cap_mps > junction.v0_mps:
             junction = dataclasses.replace(junction, v_cap_mps=v_cap_mps)

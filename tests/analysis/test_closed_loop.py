@@ -11,14 +11,20 @@ from platoonopt.analysis.closed_loop import (
     closed_loop_member_cost_fn,
     closed_loop_terms,
     closed_loop_threshold,
+    credited,
+    cross_share,
     maneuver_distance_m,
+    merge_dip_fuel_g,
+    merge_dip_mps,
     platooned_distance_m,
+    settled_gap_m,
     time_gained_s,
 )
 from platoonopt.analysis.increments import delta_tc_g, feasible_headway_s
-from platoonopt.analysis.profile_fuel import shortest_time_s
+from platoonopt.analysis.profile_fuel import FuelIntegrator, shortest_time_s
 from platoonopt.errors import ConfigError
 from platoonopt.fuel import FuelModel
+from platoonopt.scenario.demand import ACC_HEADWAY_S, TRUCK_LENGTH_M, TRUCK_MIN_GAP_M, TRUCK_TAU_S
 
 V0 = 13.4112  # 30 mph
 CAP = 17.8816  # 40 mph
@@ -120,3 +126,62 @@ def test_bad_junction_inputs_name_the_field(field, value):
     kwargs[field] = value
     with pytest.raises(ConfigError, match=field):
         ClosedLoopJunction(**kwargs)
+
+
+def test_settled_gaps_first_follower_at_the_acc_gap_the_others_inside_r2():
+    # Behind the (non-CACC) platoon leader SUMO's CACC falls back to ACC: 1.0 s · V0.
+    assert settled_gap_m(1, 13.41, 20.0) == pytest.approx(ACC_HEADWAY_S * 13.41)
+    assert settled_gap_m(2, 13.41, 20.0) == pytest.approx(18.0)
+    assert settled_gap_m(5, 25.0, 20.0) == pytest.approx(18.0)
+    assert credited(1, 13.41, 20.0) and credited(2, 25.0, 20.0)
+    assert not credited(1, 25.0, 20.0)  # 25 m > r2: a first follower at 25 m/s is never platooned
+
+
+def test_a_first_follower_outside_r2_earns_no_credit_the_second_does():
+    j = ClosedLoopJunction(
+        d1_m=1000.0, d2_m=1000.0, arrival_rate_vph=490.0, v0_mps=25.0, v_cap_mps=29.0, gap_s=1.4
+    )
+    first, second = closed_loop_terms(PC, j, [5.0], k=1), closed_loop_terms(PC, j, [5.0], k=2)
+    assert first["platooned_m"].iloc[0] == 0.0 and first["credit_g"].iloc[0] == 0.0
+    assert second["platooned_m"].iloc[0] > 0.0 and second["credit_g"].iloc[0] < 0.0
+
+
+def test_cross_share_of_two_approaches():
+    assert cross_share([334.0, 156.0]) == pytest.approx(2 * 334 * 156 / 490**2)
+    assert cross_share([490.0]) == 0.0
+    assert cross_share([100.0, 100.0]) == pytest.approx(0.5)
+
+
+def test_merge_dip_by_hand():
+    # PC at 25 m/s, spacing 1.4 s: short by tau·V0 + minGap + length − 1.4·V0 = 25 + 2.5 + 16.5 − 35 = 9 m;
+    # a = 0.5, b = 1 (α = 3): w = sqrt(2·9/3)
+    short_m = TRUCK_TAU_S * 25.0 + TRUCK_MIN_GAP_M + TRUCK_LENGTH_M - 1.4 * 25.0
+    assert merge_dip_mps(25.0, 1.4, 0.5, 1.0) == pytest.approx(np.sqrt(2.0 * short_m / 3.0))
+    # The time a triangular dip of depth w loses is α·w²/(2·V0): it equals the shortfall / V0.
+    w = merge_dip_mps(25.0, 1.4, 0.5, 1.0)
+    assert 3.0 * w * w / (2 * 25.0) == pytest.approx(short_m / 25.0)
+    # Heavy trucks at 30 mph with 2.5 s spacing merge cleanly.
+    assert merge_dip_mps(V0, 2.5, 0.5, 1.0) == 0.0
+
+
+def test_merge_dip_fuel_is_the_exact_integral_against_cruising():
+    integ = FuelIntegrator(PC, 30.0)
+    v0, w, a, b = 25.0, 3.0, 0.5, 1.0
+    dt = 0.001
+    down = np.arange(v0, v0 - w, -b * dt)
+    up = np.arange(v0 - w, v0, a * dt)
+    rate_g_s = np.concatenate([PC.rate_mg_s(down, -b), PC.rate_mg_s(up, a)]) / 1000.0
+    road_m = float(np.sum(np.concatenate([down, up])) * dt)
+    numeric_g = float(np.sum(rate_g_s) * dt) - float(PC.rate_mg_s(v0, 0.0)) / 1000.0 * road_m / v0
+    assert merge_dip_fuel_g(integ, w, v0, a, b) == pytest.approx(numeric_g, rel=2e-3)
+    assert merge_dip_fuel_g(integ, 0.0, v0, a, b) == 0.0
+
+
+def test_merge_dips_raise_the_cost_only_where_spacing_is_short():
+    kw = dict(d1_m=1000.0, d2_m=1000.0, arrival_rate_vph=490.0, v0_mps=25.0, v_cap_mps=29.0, gap_s=1.4)
+    alone, mixed = ClosedLoopJunction(**kw), ClosedLoopJunction(**kw, cross_share=0.43)
+    assert closed_loop_cost_g(5.0, PC, mixed) > closed_loop_cost_g(5.0, PC, alone)
+    hdv = dict(d1_m=1000.0, d2_m=1000.0, arrival_rate_vph=490.0)
+    assert closed_loop_cost_g(15.0, HDV, ClosedLoopJunction(**hdv, cross_share=0.43)) == closed_loop_cost_g(
+        15.0, HDV, ClosedLoopJunction(**hdv)
+    )

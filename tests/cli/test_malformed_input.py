@@ -273,6 +273,23 @@ def _results_cases() -> list[Case]:
     return cases
 
 
+def _validate_cases() -> list[Case]:
+    """``platoonopt validate``: every case's parameters are checked before its first run."""
+    cases = []
+    for key in ("d2_m", "v0_mps", "threshold_s.J9", "no_such_key"):
+        for value in ("-5", "abc"):
+            cases.append(Case(("validate", "--quick", "--set", f"{key}={value}", "--out", "{tmp}/out"), key))
+    cases += [
+        Case(("validate", "--quick", "--case", "nope", "--out", "{tmp}/out"), "case"),
+        Case(("validate", "--quick", "--seeds", "1", "--out", "{tmp}/out"), "seeds"),
+        Case(("validate", "--quick", "--seeds", "abc", "--out", "{tmp}/out"), "seeds"),
+        Case(("validate", "--quick", "--workers", "0", "--out", "{tmp}/out"), "workers"),
+        Case(("validate", "--quick", "--dask", "", "--out", "{tmp}/out"), "dask"),
+        Case(("validate", "--quick", "--out", "{tmp}/afile"), "out", _write("afile", "occupied")),
+    ]
+    return cases
+
+
 def _output_path_cases() -> list[Case]:
     cases = []
     for command in ("build", "run", "compare", "sweep"):
@@ -281,7 +298,14 @@ def _output_path_cases() -> list[Case]:
     return cases
 
 
-CASES = _set_cases() + _option_cases() + _scenario_file_cases() + _results_cases() + _output_path_cases()
+CASES = (
+    _set_cases()
+    + _option_cases()
+    + _scenario_file_cases()
+    + _results_cases()
+    + _output_path_cases()
+    + _validate_cases()
+)
 
 
 def _listing(folder: Path) -> list[str]:

@@ -39,7 +39,13 @@ def table(fuel: dict[object, list[float]], r_star_s: float = 15.0) -> pd.DataFra
 
 
 def test_lost_share_is_the_part_of_the_best_saving_lost_at_r_star():
-    fuel = {"none": [100, 102, 98], 0.0: [100, 102, 98], 10.0: [90, 92, 88], 20.0: [95, 97, 93], "r*": [92, 94, 90]}
+    fuel = {
+        "none": [100, 102, 98],
+        0.0: [100, 102, 98],
+        10.0: [90, 92, 88],
+        20.0: [95, 97, 93],
+        "r*": [92, 94, 90],
+    }
     c = summarise(CASE, table(fuel), GRID, {"J1": 15.0})
     assert c.best_r_s == 10.0
     assert c.fuel_none_g == pytest.approx(100.0)

@@ -42,6 +42,24 @@ def test_single_junction_thresholds_come_from_its_geometry_and_demand():
     assert result.as_dict()["junctions"]["J1"]["case"] == want.case
 
 
+def test_cars_faster_than_the_road_chase_at_its_limit_and_merge_from_two_approaches():
+    cars = {"cav_emission_class": "HBEFA3/PC_G_EU4", "v0_mps": 25, "v_cap_mps": 33, "platoon_gap_s": 1.4}
+    j1 = scenario_thresholds(load_scenario("single-junction", {"duration_s": 600, **cars})).junctions["J1"]
+    # V̂f = 33 m/s is above the 29.06 m/s limit, which caps every commanded truck
+    junction = ClosedLoopJunction(
+        d1_m=j1.d1_m,
+        d2_m=j1.d2_m,
+        arrival_rate_vph=490.0,
+        v0_mps=25.0,
+        v_cap_mps=29.06,
+        gap_s=1.4,
+        cross_share=1.0 - (334.0**2 + 156.0**2) / 490.0**2,
+    )
+    want = closed_loop_threshold(FuelModel.from_sumo("HBEFA3/PC_G_EU4"), junction)
+    assert j1.optimal_threshold_s == pytest.approx(want.optimal_threshold_s, rel=1e-9)
+    assert j1.case == want.case
+
+
 def test_auto_resolves_into_per_junction_thresholds_and_numbers_win():
     resolved = load_scenario("single-junction", {"duration_s": 600, "threshold_s": "auto"})
     r = resolved.params.threshold_for("J1")
