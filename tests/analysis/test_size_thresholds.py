@@ -34,6 +34,8 @@ CAR_JUNCTION = dict(
     v_cap_mps=33.0,
     gap_s=1.4,
     max_platoon_size=3,
+    # r2 above the first follower's ACC gap at 25 m/s (25 m), so that every position is credited
+    r2_m=30.0,
 )
 
 
@@ -113,6 +115,14 @@ def cars() -> dict[float, tuple[float, tuple[float, ...]]]:
 def test_interior_thresholds_fall_with_the_position(cars) -> None:
     single, r = cars[0.0]
     assert 0.0 < r[1] < single < r[0] < CAR_JUNCTION["d1_m"] / CAR_JUNCTION["v0_mps"]
+
+
+def test_a_first_follower_outside_r2_gets_the_lower_threshold() -> None:
+    # At r2 = 20 m the first follower settles at its ACC gap (25 m) and earns no platoon credit.
+    j = ClosedLoopJunction(**{**CAR_JUNCTION, "r2_m": 20.0})
+    single = closed_loop_threshold(CAR, j).optimal_threshold_s
+    r = closed_loop_size_thresholds(CAR, j, single).thresholds_s
+    assert r[0] < r[1]
 
 
 def test_a_value_of_time_raises_every_threshold(cars) -> None:
