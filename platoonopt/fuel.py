@@ -31,6 +31,7 @@ from dataclasses import dataclass, replace
 from functools import cache
 from pathlib import Path
 from types import MappingProxyType
+from typing import ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -151,6 +152,9 @@ class FuelModel:
     mass_kg: float = 1500.0
     front_surface_area_m2: float = 1.8 * 1.5 * math.pi / 4.0
     coasting_cut: bool = True
+
+    cost_unit: ClassVar[str] = "g"
+    """Unit of this model's totals in the cost protocol of :mod:`platoonopt.consumption`."""
 
     def __post_init__(self) -> None:
         if not isinstance(self.emission_class, str) or not self.emission_class:
@@ -284,6 +288,24 @@ class FuelModel:
         """θ of the paper's ΔF2 = −η·θ·D2: full fuel rate at V0 (a = 0) divided by V0, in g/m."""
         v0 = check_range("v0_mps", v0_mps, 0.0, None, lo_open=True)
         return float(self.fuel_per_m_g(v0))
+
+    # ------------------------------------------------------------------ cost protocol
+    def cost_rate_milli_s(self, v_mps: ArrayLike, a_mps2: ArrayLike) -> np.ndarray:
+        """:meth:`rate_mg_s` under the name of :class:`platoonopt.consumption.CostModel` (mg/s)."""
+        return self.rate_mg_s(v_mps, a_mps2)
+
+    def cost_per_m(self, v_mps: ArrayLike) -> np.ndarray:
+        """:meth:`fuel_per_m_g` under the cost protocol's name (g/m)."""
+        return self.fuel_per_m_g(v_mps)
+
+    def profile_cost(self, speeds_mps: ArrayLike, dt_s: float) -> float:
+        """:meth:`profile_fuel_g` under the cost protocol's name (g)."""
+        return self.profile_fuel_g(speeds_mps, dt_s)
+
+    def platoon_saving_per_m(self, v0_mps: float, eta: float, first_follower: bool = True) -> float:
+        """η·θ (g/m): the fuel a trailing member saves per platooned metre (the paper's ΔF2 = −η·θ·D2),
+        the same in every platoon position."""
+        return eta * self.theta_g_per_m(v0_mps)
 
     # ------------------------------------------------------------------ volume
     def mg_to_ml(self, fuel_mg: ArrayLike) -> np.ndarray:

@@ -20,6 +20,11 @@ time on the road (c0 per second for HBEFA3 heavy-duty trucks). This module model
 
 Chains under Poisson arrivals and the expected cost per vehicle are those of
 :mod:`platoonopt.analysis.arrivals`, with this member cost in place of the paper's.
+
+The fuel model may be any :class:`~platoonopt.consumption.CostModel`: with the electric truck every
+result is battery energy in Wh (the ``_g`` names keep the fuel model's), the rate integrated is SUMO's
+Energy model (its only time term is the auxiliary power) and the credit per platooned metre is the
+drag-reduced saving at the platoon's gap (the first follower's includes its leader's) instead of η·θ.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS, RunParams
 
 if TYPE_CHECKING:
-    from platoonopt.fuel import FuelModel
+    from platoonopt.consumption import CostModel as FuelModel
 
 __all__ = [
     "SEARCH_MAX_S",
@@ -210,7 +215,7 @@ class _Terms:
     credit_g: np.ndarray
 
 
-def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, theta: float) -> _Terms:
+def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, saving: float) -> _Terms:
     """Every term of the k-th member's cost at total headways ``s`` (validated inputs)."""
     v0, vf, a, b = j.v0_mps, j.v_cap_mps, j.accel_mps2, j.decel_mps2
     d_b = (vf**2 - v0**2) / (2.0 * b)
@@ -221,7 +226,7 @@ def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, 
     x = np.minimum(x, x_cap * (1.0 + _SLACK))
     fuel = maneuver_fuel_g(integ, t, x, j.d1_m, v0, vf, a, b)
     plat = platooned_distance_m(x, j.d1_m, j.d2_m)
-    return _Terms(t, x, plat, fuel, -j.eta * theta * plat)
+    return _Terms(t, x, plat, fuel, -saving * plat)
 
 
 def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJunction) -> MemberCost:
@@ -232,10 +237,10 @@ def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJuncti
     exactly the complete variant's ΔTC (eq. ``Eq:final_fuel_consumption``).
     """
     integ = FuelIntegrator(fuel_model, junction.v_cap_mps * 1.01 + 0.1)
-    theta = fuel_model.theta_g_per_m(junction.v0_mps)
+    saving = {first: _saving(fuel_model, junction, first) for first in (True, False)}
 
     def cost(s: np.ndarray, k: int) -> np.ndarray:
-        terms = _terms(junction, integ, np.asarray(s, dtype=float), k, theta)
+        terms = _terms(junction, integ, np.asarray(s, dtype=float), k, saving[k == 1])
         return terms.maneuver_g + terms.credit_g
 
     return cost
@@ -248,7 +253,7 @@ def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: 
 
     s = np.atleast_1d(np.asarray(s_s, dtype=float))
     integ = FuelIntegrator(fuel_model, junction.v_cap_mps * 1.01 + 0.1)
-    t = _terms(junction, integ, s, k, fuel_model.theta_g_per_m(junction.v0_mps))
+    t = _terms(junction, integ, s, k, _saving(fuel_model, junction, k == 1))
     return pd.DataFrame(
         {
             "headway_s": s,
@@ -260,6 +265,11 @@ def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: 
             "cost_g": t.maneuver_g + t.credit_g,
         }
     )
+
+
+def _saving(fuel_model: FuelModel, junction: ClosedLoopJunction, first_follower: bool) -> float:
+    """Credit per platooned metre (g/m, or Wh/m): η·θ for fuel, the drafting saving for the electric truck."""
+    return fuel_model.platoon_saving_per_m(junction.v0_mps, junction.eta, first_follower)
 
 
 def closed_loop_cost_g(threshold_s: float, fuel_model: FuelModel, junction: ClosedLoopJunction) -> float:

@@ -17,6 +17,12 @@ junction (h >= D1/V0) changes nothing (ΔF1 = ΔF2 = 0).
 
 The optimal threshold built on these increments is in :mod:`platoonopt.analysis.threshold`, which re-exports
 every public name of this module.
+
+Any :class:`~platoonopt.consumption.CostModel` can stand for the fuel model: with the electric truck
+(:class:`~platoonopt.consumption.PlatoonEnergy`) every result is battery energy in Wh, ΔF1 is the
+exact integral of SUMO's Energy model over the same profile (``complete`` only: the printed equation
+is the HBEFA3 polynomial's) and ΔF2 = −s·D2 with s the drag-reduced saving per metre at the platoon's
+gap, which replaces η·θ (η is then not used).
 """
 
 from __future__ import annotations
@@ -32,7 +38,7 @@ from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS, RunParams
 
 if TYPE_CHECKING:
-    from platoonopt.fuel import FuelModel
+    from platoonopt.consumption import CostModel as FuelModel
 
 __all__ = [
     "VARIANTS",
@@ -155,7 +161,7 @@ def delta_f2_g(fuel_model: FuelModel, d2_m: float, v0_mps: float, eta: float) ->
     (c0 included), so that η·θ·D2 is the fuel a trailing truck saves over D2. Same in both variants.
     """
     d2_m, v0_mps, eta = checked_inputs(d2_m=d2_m, v0_mps=v0_mps, eta=eta).values()
-    return -eta * fuel_model.theta_g_per_m(v0_mps) * d2_m
+    return -fuel_model.platoon_saving_per_m(v0_mps, eta) * d2_m
 
 
 def delta_tc_g(
@@ -223,15 +229,18 @@ def member_cost_fn(
         decel_mps2=decel_mps2,
         gap_s=gap_s,
     ).values()
+    _check_paper_model(variant, fuel_model)
     integ = FuelIntegrator(fuel_model, max(v0_mps, v_cap_mps) * 1.01 + 0.1)
-    f2 = -eta * fuel_model.theta_g_per_m(v0_mps) * d2_m
+    # the first follower's saving may include its leader's (the electric truck's drafting)
+    f2_first = -fuel_model.platoon_saving_per_m(v0_mps, eta, True) * d2_m
+    f2_next = -fuel_model.platoon_saving_per_m(v0_mps, eta, False) * d2_m
 
     def cost(s: np.ndarray, k: int) -> np.ndarray:
         s = np.asarray(s, dtype=float)
         f1, meets = _pair_g(
             s, np.full_like(s, k * gap_s), fuel_model, d1_m, v0_mps, v_cap_mps, variant, a, b, integ
         )
-        return f1 + np.where(meets, f2, 0.0)
+        return f1 + np.where(meets, f2_first if k == 1 else f2_next, 0.0)
 
     return cost
 
@@ -254,6 +263,7 @@ def _pair_g(
     whose target time has passed (h >= D1/V0 + gap) chases at V̂f.
     """
     if variant == "paper":
+        _check_paper_model(variant, fuel_model)
         with np.errstate(divide="ignore"):
             v_f = np.where(h < d1_m / v0_mps, d1_m / np.maximum(d1_m / v0_mps - h, 0.0), np.inf)
         meets = v_f <= v_cap_mps * (1 + 1e-12)
@@ -285,6 +295,14 @@ def checked_inputs(**values: float) -> dict[str, float]:
     if "v0_mps" in out and "v_cap_mps" in out and not out["v_cap_mps"] > out["v0_mps"]:
         raise ConfigError("v_cap_mps", f"must exceed v0_mps ({out['v0_mps']:g}), got {out['v_cap_mps']:g}")
     return out
+
+
+def _check_paper_model(variant: str, fuel_model: object) -> None:
+    """The printed ΔF1 is the HBEFA polynomial's (c4, c5): other cost models take ``complete``."""
+    if variant == "paper" and not hasattr(fuel_model, "c5"):
+        raise ConfigError(
+            "variant", "'paper' is the HBEFA3 polynomial's printed ΔF1; use 'complete' for this model"
+        )
 
 
 def _check_variant(variant: str) -> None:

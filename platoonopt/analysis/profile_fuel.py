@@ -1,7 +1,8 @@
 """Exact fuel of the catch-up profile under SUMO's rate, and the profile's shortest time.
 
 :class:`FuelIntegrator` integrates SUMO's fuel rate (``FuelModel.rate_mg_s``, with its clamp at zero
-and coasting cut) exactly over constant-acceleration phases, which is what the profile of
+and coasting cut), or any :class:`~platoonopt.consumption.CostModel`'s rate (the electric truck's
+battery energy, totals then in Wh), exactly over constant-acceleration phases, which is what the profile of
 :mod:`platoonopt.analysis.profile` is made of; :func:`round_trip_fuel_g` is that fuel for the round trip
 from V0 back to V0 in closed form, vectorized over arrival times.
 """
@@ -18,7 +19,7 @@ from platoonopt.analysis.profile import CatchUpProfile, chase_profile
 from platoonopt.errors import ConfigError, check_range
 
 if TYPE_CHECKING:
-    from platoonopt.fuel import FuelModel
+    from platoonopt.consumption import CostModel
 
 
 class FuelIntegrator:
@@ -29,17 +30,20 @@ class FuelIntegrator:
     The speeds where it switches are located on a 0.005 m/s grid and refined by bisection; between
     them (and at least every 1 m/s) the rate is interpolated exactly by a cubic through four points
     of ``FuelModel.rate_mg_s`` and integrated in closed form, so integrals are exact up to rounding
-    and cheap to evaluate for arrays of speeds in ``[0, v_max_mps]``.
+    and cheap to evaluate for arrays of speeds in ``[0, v_max_mps]``. A cost model whose rate is
+    piecewise in another way names its kinks (``wheel_power_kinks_mps(a)``: the electric truck's
+    switch between propulsion and recuperation), and pieces also end there. Totals are in the
+    model's ``cost_unit`` (g, or Wh), whatever the ``_g`` names say.
     """
 
-    def __init__(self, fuel_model: FuelModel, v_max_mps: float) -> None:
+    def __init__(self, fuel_model: CostModel, v_max_mps: float) -> None:
         self.fuel_model = fuel_model
         self.v_max_mps = check_range("v_max_mps", v_max_mps, 0.0, None, lo_open=True)
         self._tables: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
     def cruise_g(self, v_mps: ArrayLike, duration_s: ArrayLike) -> np.ndarray:
         """Fuel (g) of holding ``v_mps`` for ``duration_s``."""
-        return self.fuel_model.rate_mg_s(v_mps, 0.0) * np.asarray(duration_s, dtype=float) / 1000.0
+        return self.fuel_model.cost_rate_milli_s(v_mps, 0.0) * np.asarray(duration_s, dtype=float) / 1000.0
 
     def phase_g(self, v_from_mps: ArrayLike, v_to_mps: ArrayLike, accel_mps2: float) -> np.ndarray:
         """Fuel (g) of changing speed from ``v_from_mps`` to ``v_to_mps`` at constant ``accel_mps2``."""
@@ -77,7 +81,7 @@ class FuelIntegrator:
 
     def _build_table(self, a: float) -> tuple[np.ndarray, np.ndarray]:
         """Piece edges and, per piece, the quartic antiderivative in (v − edge): 5 coefficients."""
-        rate = self.fuel_model.rate_mg_s
+        rate = self.fuel_model.cost_rate_milli_s
         vmax = self.v_max_mps
         grid = np.linspace(0.0, vmax, max(int(math.ceil(vmax / 0.005)), 2) + 1)
         on = rate(grid, a) > 0.0
@@ -88,6 +92,9 @@ class FuelIntegrator:
                 mid = 0.5 * (lo + hi)
                 lo, hi = (mid, hi) if (rate(mid, a) > 0.0) == on[i] else (lo, mid)
             switches.append(hi)
+        kinks = getattr(self.fuel_model, "wheel_power_kinks_mps", None)
+        if kinks is not None:
+            switches += [v for v in kinks(a) if 0.0 < v < vmax]
         edges = np.unique(np.concatenate([np.linspace(0.0, vmax, int(math.ceil(vmax)) + 1), switches]))
         width = np.diff(edges)
         # Four interior Chebyshev points per piece avoid evaluating exactly at a switch.

@@ -5,7 +5,9 @@ A thin layer over :mod:`platoonopt.analysis.threshold`; with ``--scenario`` (and
 threshold (``{"junctions": {"J1": {"optimal_threshold_s": ..., "case": ...}}}`` with ``--json``).
 Options are validated here under their own names, the table and r* come from
 :func:`platoonopt.analysis.threshold_table` and :func:`platoonopt.analysis.optimal_threshold`.
-``--json`` prints one object; ``--plot`` writes a figure atomically.
+``--json`` prints one object; ``--plot`` writes a figure atomically. ``--powertrain electric`` (or
+``--set powertrain=electric`` with ``--scenario``) prices the electric truck's battery energy instead of
+fuel: every ``_g`` key is then ``_wh`` and the output says ``"cost_unit": "Wh"``.
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ import numpy as np
 from platoonopt.cli import options
 from platoonopt.errors import ConfigError, check_range, describe_range
 from platoonopt.files import jsonable
-from platoonopt.params import BOUNDS, MPH_TO_MPS, RunParams
+from platoonopt.params import BOUNDS, DEFAULT_POWERTRAIN, MPH_TO_MPS, POWERTRAINS, RunParams
 
 _DEFAULTS = RunParams()
 DEFAULT_EMISSION_CLASS = "HBEFA3/HDV_D_EU6"
@@ -74,8 +76,15 @@ def register(subparsers: Any) -> None:
     )
     parser.add_argument(
         "--emission-class",
-        default=DEFAULT_EMISSION_CLASS,
+        default=None,
         help=f"SUMO HBEFA3 class of the trucks (default {DEFAULT_EMISSION_CLASS})",
+    )
+    parser.add_argument(
+        "--powertrain",
+        choices=POWERTRAINS,
+        default=DEFAULT_POWERTRAIN,
+        help="hbefa: diesel fuel of --emission-class (g); electric: the electric truck's battery energy "
+        "(Wh), the platoon saving from its drag reduction at the settled CACC gap (η not used)",
     )
     parser.add_argument(
         "--d1-m", type=_number("--d1-m"), default=_DEFAULTS.d1_m, help="coordination radius D1 (m)"
@@ -171,7 +180,8 @@ def _run_scenario(args: argparse.Namespace) -> int:
     for jid, j in result.junctions.items():
         print(
             f"  {jid}: r = {j.optimal_threshold_s:.2f} s ({j.case}); D1 {j.d1_m:.0f} m, D2 {j.d2_m:.0f} m, "
-            f"{j.truck_rate_vph:.0f} trucks/h, {j.expected_cost_g_per_truck:+.2f} g per truck"
+            f"{j.truck_rate_vph:.0f} trucks/h, "
+            f"{j.expected_cost_g_per_truck:+.2f} {result.cost_unit} per truck"
         )
     return 0
 
@@ -190,9 +200,18 @@ def _validate(args: argparse.Namespace) -> dict[str, float]:
     return values
 
 
-def _fuel_model(emission_class: str):  # noqa: ANN202 - FuelModel, imported lazily
+def _fuel_model(emission_class: str | None, powertrain: str):  # noqa: ANN202 - a CostModel, imported lazily
     from platoonopt.fuel import FuelModel, known_classes_hint
 
+    if powertrain == "electric":
+        if emission_class is not None:
+            raise ConfigError(
+                "--emission-class", "sets the HBEFA class; it does not combine with --powertrain electric"
+            )
+        from platoonopt.scenario.drafting import cost_model
+
+        return cost_model(RunParams(powertrain="electric"))
+    emission_class = DEFAULT_EMISSION_CLASS if emission_class is None else emission_class
     try:
         return FuelModel.from_sumo(emission_class)
     except ConfigError:
@@ -212,7 +231,12 @@ def run(args: argparse.Namespace) -> int:
         from platoonopt.plots.save import check_figure_path
 
         check_figure_path(args.plot)
-    fm = _fuel_model(args.emission_class)
+    fm = _fuel_model(args.emission_class, args.powertrain)
+    if args.variant == "paper" and fm.cost_unit != "g":
+        raise ConfigError(
+            "--variant",
+            "'paper' is the HBEFA3 polynomial's printed ΔF1; use complete with --powertrain electric",
+        )
     common = dict(
         fuel_model=fm,
         d1_m=values["--d1-m"],
@@ -253,9 +277,13 @@ def run(args: argparse.Namespace) -> int:
             "plot": args.plot,
             "table": table.to_dict(orient="records"),
         }
+        if fm.cost_unit != "g":
+            from platoonopt.consumption import in_cost_unit
+
+            out = {**in_cost_unit(out, fm.cost_unit), "cost_unit": fm.cost_unit, "platoon_gap_m": fm.gap_m}
         print(json.dumps(jsonable(out), indent=2, allow_nan=False))
     else:
-        print(_render(result, table))
+        print(_render(result, table, fm.cost_unit))
     return 0
 
 
@@ -274,14 +302,16 @@ _CASES = {
 }
 
 
-def _render(result: Any, table: Any) -> str:
+def _render(result: Any, table: Any, unit: str = "g") -> str:
     p = result.inputs
+    what = "Fuel" if unit == "g" else "Battery energy"
+    u = unit.lower()
     lines = [
-        f"Fuel increments of coordinating a follower: {p['emission_class']}, variant {result.variant}",
+        f"{what} increments of coordinating a follower: {p['emission_class']}, variant {result.variant}",
         f"D1 {p['d1_m']:g} m, D2 {p['d2_m']:g} m, V0 {p['v0_mps']:.4g} m/s, V̂f {p['v_cap_mps']:.4g} m/s, "
         f"η {p['eta']:g}, a {p['accel_mps2']:g} m/s², b {p['decel_mps2']:g} m/s², gap {p['gap_s']:g} s",
         "",
-        f"{'headway_s':>9}  {'V_f_mps':>8}  {'meets':>5}  {'ΔF1_g':>9}  {'ΔF2_g':>9}  {'ΔTC_g':>9}",
+        f"{'headway_s':>9}  {'V_f_mps':>8}  {'meets':>5}  {'ΔF1_' + u:>9}  {'ΔF2_' + u:>9}  {'ΔTC_' + u:>9}",
     ]
     for row in table.itertuples(index=False):
         meets = "yes" if row.meets else "no"
@@ -300,6 +330,6 @@ def _render(result: Any, table: Any) -> str:
         lines.append(
             f"Poisson arrivals {result.arrival_rate_vph:g} CAV/h, platoons up to {p['max_platoon_size']}: "
             f"optimal r = {result.optimal_threshold_s:.3f} s ({result.case}), "
-            f"expected ΔTC {result.expected_cost_g_per_vehicle:.3f} g per vehicle"
+            f"expected ΔTC {result.expected_cost_g_per_vehicle:.3f} {unit} per vehicle"
         )
     return "\n".join(lines)

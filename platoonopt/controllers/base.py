@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 from platoonopt.errors import ConfigError
 
 if TYPE_CHECKING:
-    from platoonopt.fuel import FuelModel
+    from platoonopt.consumption import CostModel
 
 Branch = Literal["main", "ramp"]
 
@@ -47,7 +47,7 @@ class ControlContext:
     eta: float
     step_length_s: float
     control_period_s: float
-    fuel_model: FuelModel | None = None
+    fuel_model: CostModel | None = None
     seed: int = 0
     v_min_mps: float = 0.0
     r1_m: float = 150.0

@@ -79,3 +79,39 @@ def banding_error(model: EnergyModel, v_mps: float, position: str, gap_m: np.nda
         band = band_for(position, float(g))
         out.append(per_m(band.reduction if band else 0.0) - per_m(float(drag_reduction(position, g))))
     return np.array(out) / solo
+
+
+# ---------------------------------------------------------------------- the model side's cost
+TRUCK_MIN_GAP_M = 2.5
+"""SUMO's default ``minGap`` of the truck vClass, which the truck vTypes keep (m)."""
+
+
+def settled_gap_m(r2_m: float) -> float:
+    """Bumper-to-bumper gap (m) of a settled CACC follower at V0, as the cost model prices it.
+
+    SUMO's CACC keeps ``tau·v`` with ``tau = CACC_GAP_FRACTION·r2_m / v0_mps``
+    (:func:`platoonopt.scenario.demand.vtype_elements`), i.e. ``CACC_GAP_FRACTION·r2_m`` at V0, plus the
+    follower's ``minGap``: 20.5 m at the default r2 = 20 m. Measured behind a platoon leader at V0
+    (``tests/sumo/test_drafting_sumo.py``) it settles at 23.7 m; both lie in the follower band
+    [16, 24) m, whose type SUMO drives, and the curve at 20.5 m (18.9 %) is within 0.2 % of that band's
+    reduction (18.9 %).
+    """
+    from platoonopt.scenario.demand import CACC_GAP_FRACTION
+
+    return CACC_GAP_FRACTION * r2_m + TRUCK_MIN_GAP_M
+
+
+def cost_model(params: object) -> object:
+    """The model side's :class:`~platoonopt.consumption.CostModel` for run parameters ``params``.
+
+    ``powertrain="electric"``: the shipped electric truck (:meth:`EnergyModel.electric_truck`) with its
+    platoon saving at :func:`settled_gap_m`, in Wh. Otherwise the HBEFA fuel model of
+    ``cav_emission_class``, in g.
+    """
+    if getattr(params, "powertrain", "hbefa") == "electric":
+        from platoonopt.consumption import PlatoonEnergy
+
+        return PlatoonEnergy(EnergyModel.electric_truck(), settled_gap_m(params.r2_m))  # type: ignore[attr-defined]
+    from platoonopt.fuel import FuelModel
+
+    return FuelModel.from_sumo(params.cav_emission_class)  # type: ignore[attr-defined]

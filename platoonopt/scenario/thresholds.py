@@ -4,7 +4,9 @@ Each junction's D1 and D2 are the zones of the built network (the cruising zone 
 network ends), its truck rate the scenario's flows through either approach over the demand window
 times ``cav_ratio``; :func:`platoonopt.analysis.closed_loop.closed_loop_threshold` then gives the
 threshold. :meth:`ScenarioThresholds.overrides` turns the result into ``threshold_s.<J>`` parameters,
-which is how ``threshold_s = "auto"`` is resolved before a run.
+which is how ``threshold_s = "auto"`` is resolved before a run. With ``powertrain="electric"`` the
+model prices battery energy (:func:`platoonopt.scenario.drafting.cost_model`): the expected cost is
+then in Wh per truck, and :meth:`ScenarioThresholds.as_dict` names it so.
 """
 
 from __future__ import annotations
@@ -62,6 +64,7 @@ class ScenarioThresholds:
     scenario: str
     emission_class: str
     junctions: Mapping[str, JunctionThreshold]
+    cost_unit: str = "g"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "junctions", MappingProxyType(dict(self.junctions)))
@@ -71,23 +74,28 @@ class ScenarioThresholds:
         return {f"threshold_s.{jid}": j.optimal_threshold_s for jid, j in self.junctions.items()}
 
     def as_dict(self) -> dict[str, object]:
-        return {
+        from platoonopt.consumption import in_cost_unit
+
+        out = {
             "scenario": self.scenario,
             "emission_class": self.emission_class,
             "junctions": {jid: j.as_dict() for jid, j in self.junctions.items()},
         }
+        if self.cost_unit != "g":
+            out = {**in_cost_unit(out, self.cost_unit), "cost_unit": self.cost_unit}
+        return out
 
 
 def scenario_thresholds(scenario: Scenario) -> ScenarioThresholds:
     """The closed-loop threshold of every junction of ``scenario`` (built once, seed 0, in a
     temporary folder: geometry and flows do not depend on the seed)."""
     from platoonopt.analysis.closed_loop import ClosedLoopJunction, closed_loop_threshold
-    from platoonopt.fuel import FuelModel
     from platoonopt.scenario.build import build, demand_flows
+    from platoonopt.scenario.drafting import cost_model
     from platoonopt.scenario.network import read_network
 
     params = scenario.params
-    fuel_model = FuelModel.from_sumo(params.cav_emission_class)
+    fuel_model = cost_model(params)
     with tempfile.TemporaryDirectory(prefix="platoonopt-thresholds-") as tmp:
         built = build(scenario, Path(tmp) / "built", seed=0)
         flows = demand_flows(scenario, read_network(built.net_file))
@@ -117,7 +125,7 @@ def scenario_thresholds(scenario: Scenario) -> ScenarioThresholds:
             rate,
             by_branch,
         )
-    return ScenarioThresholds(scenario.name, fuel_model.emission_class, out)
+    return ScenarioThresholds(scenario.name, fuel_model.emission_class, out, fuel_model.cost_unit)
 
 
 def split_auto(overrides: Mapping[str, object]) -> tuple[dict[str, object], tuple[str, ...]]:

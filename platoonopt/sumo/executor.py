@@ -24,7 +24,7 @@ import inspect
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 from platoonopt.controllers.base import (
     ControlContext,
@@ -41,6 +41,7 @@ from platoonopt.params import RunParams
 from platoonopt.progress import Progress
 from platoonopt.results import RunResult
 from platoonopt.scenario.built import BuiltScenario
+from platoonopt.scenario.drafting import cost_model
 from platoonopt.sumo import metrics
 from platoonopt.sumo.backend import open_sumo
 from platoonopt.sumo.boundaries import write_loops
@@ -286,7 +287,7 @@ def control_context(built: BuiltScenario, params: RunParams, seed: int) -> Contr
         eta=params.eta,
         step_length_s=params.step_length_s,
         control_period_s=params.control_period_s,
-        fuel_model=_fuel_model(params.cav_emission_class),
+        fuel_model=cost_model(params),
         seed=int(seed),
         v_min_mps=params.v_min_mps,
         r1_m=params.r1_m,
@@ -334,11 +335,3 @@ def _factory_keywords(name: str) -> set[str]:
     except (TypeError, ValueError):
         return set()
     return {p.name for p in sig.parameters.values() if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)}
-
-
-def _fuel_model(emission_class: str) -> Any:
-    try:
-        from platoonopt.fuel import FuelModel
-    except ModuleNotFoundError:  # pragma: no cover - the fuel model ships with the package
-        return None
-    return FuelModel.from_sumo(emission_class)

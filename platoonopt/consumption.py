@@ -1,0 +1,147 @@
+"""One cost protocol for the model side: HBEFA fuel in grams or battery energy in watt-hours.
+
+The analysis (ΔF1, ΔF2, ΔTC, r*, the closed-loop model) and the optimizing controller (pairing, QP,
+NLP) price driving through :class:`CostModel`. Every total is in the model's ``cost_unit``: grams
+for :class:`~platoonopt.fuel.FuelModel`, watt-hours for :class:`PlatoonEnergy` (the electric truck
+of SUMO's ``Energy`` model). The functions of those packages keep their ``_g`` names from the fuel
+model; with the electric truck the same numbers are Wh, and the command line labels them so.
+
+- ``cost_rate_milli_s(v, a)``: rate in thousandths of the unit per second at speed v after an
+  acceleration a (mg/s, or mWh/s), as SUMO evaluates it (continuous time for the electric truck);
+- ``cost_per_m(v)``: unit per metre at constant speed v > 0;
+- ``profile_cost(speeds, dt)``: a sampled speed series' total, integrated as SUMO does;
+- ``platoon_saving_per_m(v0, eta, first_follower)``: what one trailing member saves per platooned
+  metre at V0: η·θ for fuel (the paper's ΔF2 = −η·θ·D2), the drag-reduced follower's saving (plus,
+  for a platoon's first follower, its leader's) for the electric truck, where η is not used.
+
+:class:`PlatoonEnergy` is a thin adapter: every rate is :class:`~platoonopt.energy.EnergyModel`'s,
+the saving comes from :func:`~platoonopt.energy.drag_reduction` at one bumper-to-bumper gap (see
+:func:`platoonopt.scenario.drafting.platoon_energy` for the gap the closed loop settles at).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import ClassVar, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from platoonopt.energy import SUMO_EMISSION_CLASS, EnergyModel, drag_reduction
+from platoonopt.errors import check_range
+
+COST_UNITS = ("g", "Wh")
+_GRAM_KEY = re.compile(r"_g(?=$|_per_)")
+
+
+@runtime_checkable
+class CostModel(Protocol):
+    """What the analysis and the controllers need of a truck's consumption (see the module)."""
+
+    cost_unit: str
+    emission_class: str
+
+    def cost_rate_milli_s(self, v_mps: ArrayLike, a_mps2: ArrayLike) -> np.ndarray: ...
+
+    def cost_per_m(self, v_mps: ArrayLike) -> np.ndarray: ...
+
+    def profile_cost(self, speeds_mps: ArrayLike, dt_s: float) -> float: ...
+
+    def platoon_saving_per_m(self, v0_mps: float, eta: float, first_follower: bool = True) -> float: ...
+
+
+@dataclass(frozen=True)
+class PlatoonEnergy:
+    """An electric truck priced in Wh, its platoon saving from the drag reduction at ``gap_m``.
+
+    Attributes:
+        model: the truck (SUMO's ``Energy/unknown`` parameters).
+        gap_m: bumper-to-bumper gap of a settled platoon follower (m).
+    """
+
+    model: EnergyModel
+    gap_m: float
+
+    cost_unit: ClassVar[str] = "Wh"
+    emission_class: ClassVar[str] = SUMO_EMISSION_CLASS
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "gap_m", check_range("gap_m", self.gap_m, 0.0, 1000.0))
+
+    @property
+    def follower_reduction(self) -> float:
+        """ΔCd/Cd of the follower at ``gap_m``."""
+        return float(drag_reduction("follower", self.gap_m))
+
+    @property
+    def leader_reduction(self) -> float:
+        """ΔCd/Cd of the platoon's first member while its first follower is ``gap_m`` behind it."""
+        return float(drag_reduction("leader", self.gap_m))
+
+    # ------------------------------------------------------------------ protocol
+    def cost_rate_milli_s(self, v_mps: ArrayLike, a_mps2: ArrayLike) -> np.ndarray:
+        """Battery energy rate in mWh/s at (v, a), continuous time (``EnergyModel.rate_wh_s`` × 1000)."""
+        return self.model.rate_wh_s(v_mps, a_mps2) * 1000.0
+
+    def cost_per_m(self, v_mps: ArrayLike) -> np.ndarray:
+        """Battery energy per metre (Wh/m) at constant speed, auxiliaries included."""
+        return self.model.energy_per_m_wh(v_mps)
+
+    def profile_cost(self, speeds_mps: ArrayLike, dt_s: float) -> float:
+        """Battery energy (Wh) of a speed series sampled every ``dt_s``, as SUMO integrates it."""
+        return self.model.profile_energy_wh(speeds_mps, dt_s)
+
+    def platoon_saving_per_m(self, v0_mps: float, eta: float, first_follower: bool = True) -> float:
+        """Wh per platooned metre at V0 a trailing member saves; ``eta`` is not used (SUMO drafts).
+
+        The follower's saving at ``gap_m``, plus the leader's when ``first_follower`` (SUMO gives a
+        platoon's first member the leader band of its first follower's gap, middle members none).
+        """
+        saving = self.drafting_saving_wh_per_m(v0_mps, "follower")
+        if first_follower:
+            saving += self.drafting_saving_wh_per_m(v0_mps, "leader")
+        return saving
+
+    # ------------------------------------------------------------------ helpers
+    def drafting_saving_wh_per_m(self, v_mps: float, position: str) -> float:
+        """Energy per metre (Wh/m) a ``position`` member saves at constant ``v_mps`` and ``gap_m``."""
+        reduction = self.follower_reduction if position == "follower" else self.leader_reduction
+        solo = float(self.model.energy_per_m_wh(v_mps))
+        return solo - float(self.model.drafting(reduction).energy_per_m_wh(v_mps))
+
+    def wheel_power_kinks_mps(self, a_mps2: float) -> tuple[float, ...]:
+        """Speeds (m/s, > 0) where the wheel power at fixed acceleration crosses zero.
+
+        There the battery rate switches between the propulsion and the recuperation branch; the exact
+        integrators of :mod:`platoonopt.analysis.profile_fuel` split their pieces at these speeds.
+        Wheel power / v = M·a + Cr·g·m + k·v² (M = mass + rotating mass, k = ½ρ·A·Cd), so the kink is
+        at v = sqrt(−(M·a + Cr·g·m) / k) when that is real.
+        """
+        from platoonopt.energy import AIR_DENSITY_KG_M3, GRAVITY_MPS2
+
+        m = self.model
+        k = 0.5 * AIR_DENSITY_KG_M3 * m.front_area_m2 * m.air_drag_coefficient
+        rest = (m.mass_kg + m.rotating_mass_kg) * a_mps2 + m.roll_drag_coefficient * GRAVITY_MPS2 * m.mass_kg
+        if k <= 0.0 or rest >= 0.0:
+            return ()
+        return (math.sqrt(-rest / k),)
+
+
+def in_cost_unit(values: Mapping[str, object], cost_unit: str) -> dict[str, object]:
+    """``values`` with every key in grams (``…_g``, ``…_g_per_…``) renamed to ``…_wh`` when the
+    cost unit is Wh, recursively through nested mappings and lists of mappings; with ``"g"`` unchanged.
+    """
+    if cost_unit == "g":
+        return dict(values)
+
+    def rename(value: object) -> object:
+        if isinstance(value, Mapping):
+            return {_GRAM_KEY.sub("_wh", str(k)): rename(v) for k, v in value.items()}
+        if isinstance(value, list):
+            return [rename(v) for v in value]
+        return value
+
+    return rename(values)  # type: ignore[return-value]
