@@ -105,6 +105,27 @@ class PlatoonEnergy:
             saving += self.drafting_saving_wh_per_m(v0_mps, "leader")
         return saving
 
+    def smooth_rate_milli_s(self, v_mps, a_mps2, smoothing_mwh_s: float, sqrt=np.sqrt):  # noqa: ANN001, ANN201
+        """A smooth stand-in of :meth:`cost_rate_milli_s` (mWh/s) for gradient-based solvers.
+
+        With wheel power P the battery rate is P/η_p for P > 0 and P·η_r otherwise, i.e.
+        ½(1/η_p + η_r)·P + ½(1/η_p − η_r)·|P|, plus the auxiliaries; |P| becomes
+        sqrt(P² + ε²) with ε = ``smoothing_mwh_s`` (as wheel power, in mWh/s). ``sqrt`` may be
+        CasADi's, so the expression builds on symbols as well as on numbers.
+        """
+        from platoonopt.energy import AIR_DENSITY_KG_M3, GRAVITY_MPS2
+
+        m = self.model
+        k = 0.5 * AIR_DENSITY_KG_M3 * m.front_area_m2 * m.air_drag_coefficient
+        wheel_mwh_s = (
+            (m.mass_kg + m.rotating_mass_kg) * v_mps * a_mps2
+            + k * v_mps * v_mps * v_mps
+            + m.roll_drag_coefficient * GRAVITY_MPS2 * m.mass_kg * v_mps
+        ) / 3.6
+        up, down = 1.0 / m.propulsion_efficiency, m.recuperation_efficiency
+        magnitude = sqrt(wheel_mwh_s * wheel_mwh_s + smoothing_mwh_s**2)
+        return 0.5 * (up + down) * wheel_mwh_s + 0.5 * (up - down) * magnitude + m.aux_power_w / 3.6
+
     # ------------------------------------------------------------------ helpers
     def drafting_saving_wh_per_m(self, v_mps: float, position: str) -> float:
         """Energy per metre (Wh/m) a ``position`` member saves at constant ``v_mps`` and ``gap_m``."""

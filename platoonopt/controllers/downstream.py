@@ -95,7 +95,7 @@ def shared_after_junction_m(
 
 def platoon_saving_g(shared_m: ArrayLike, settings: PairingSettings) -> np.ndarray | float:
     """ΔF2 = −η·θ·s (g, <= 0) of platooning over ``shared_m`` (the paper's −η·θ·D2 with s for D2)."""
-    return -settings.eta * settings.theta_g_per_m * shared_m
+    return -settings.member_saving_g_per_m * shared_m
 
 
 def follow_saving_g(leader_route: Sequence[str], route: Sequence[str], settings: PairingSettings) -> float:

@@ -15,7 +15,9 @@ Arrival time is strictly decreasing in the cruise speed V while there is a cruis
 (dT/dV = -s_cruise / V^2: the ramps' time and distance change as dt = ds / V), so a grid of cruise
 speeds gives a monotone table of (arrival time, fuel) that the pairing interpolates. Fuel is the
 integral of ``FuelModel.rate_mg_s`` (SUMO's clamp at zero and coasting cut included) over each phase
-by 8-point Gauss-Legendre quadrature, exact for the polynomial wherever neither cut is active.
+by 8-point Gauss-Legendre quadrature, exact for the polynomial wherever neither cut is active. The
+fuel model is any :class:`~platoonopt.consumption.CostModel` (its ``cost_rate_milli_s``): with the
+electric truck every "fuel" here is battery energy in Wh.
 """
 
 from __future__ import annotations
@@ -68,7 +70,7 @@ def ramp_fuel_g(
     v_start, accel, duration = np.broadcast_arrays(v_start, accel, duration)
     t = 0.5 * duration[..., None] * (_GL_NODES + 1.0)
     speed = np.maximum(v_start[..., None] + accel[..., None] * t, 0.0)
-    rate = fuel_model.rate_mg_s(speed, np.broadcast_to(accel[..., None], speed.shape))
+    rate = fuel_model.cost_rate_milli_s(speed, np.broadcast_to(accel[..., None], speed.shape))  # type: ignore[attr-defined]
     return 0.5 * duration * np.sum(_GL_WEIGHTS * rate, axis=-1) / 1000.0
 
 

@@ -10,6 +10,10 @@ needs derivatives, so the NLP uses smooth stand-ins: ``max(x, 0) ≈ (x + sqrt(x
 ε = ``clamp_smoothing_mg_s`` and the cut as a logistic factor ``σ((a − a_cut(v)) / w)`` with
 w = ``cut_width_mps2``; a_cut(v) is the FuelModel's coasting threshold, linear in v over the
 operating range (checked). Reported fuel is always re-evaluated with the exact, non-smooth model.
+
+A cost model with its own smooth rate (``smooth_rate_milli_s``: the electric truck of
+:class:`~platoonopt.consumption.PlatoonEnergy`, whose battery rate switches between propulsion and
+recuperation where the wheel power crosses zero) is planned on that rate instead, in Wh.
 """
 
 from __future__ import annotations
@@ -34,22 +38,13 @@ class SpeedProfileNLP:
         cut_width_mps2: float = 0.01,
     ) -> None:
         self.fuel_model, self.limits, self.n = fuel_model, limits, int(n_steps)
-        v_lo, v_hi = limits.v_min_mps, limits.v_cap_mps
-        cut_lo, cut_hi, cut_mid = (
-            float(fuel_model.coasting_decel_mps2(v)) for v in (v_lo, v_hi, 0.5 * (v_lo + v_hi))
-        )
-        slope = (cut_hi - cut_lo) / (v_hi - v_lo)
-        if abs(cut_lo + slope * 0.5 * (v_hi - v_lo) - cut_mid) > 1e-9:
-            raise ValueError("coasting threshold is not linear in speed over the operating range")
-        c = fuel_model.coefficients_g_h
+        smooth = getattr(fuel_model, "smooth_rate_milli_s", None)
+        if smooth is None:
+            rate = _polynomial_rate(fuel_model, limits, clamp_smoothing_mg_s, cut_width_mps2)
+        else:
 
-        def rate(v: ca.MX, a: ca.MX) -> ca.MX:
-            poly = (c[0] + c[1] * v * a + c[2] * v * a * a + c[3] * v + c[4] * v * v + c[5] * v * v * v) / 3.6
-            pos = 0.5 * (poly + ca.sqrt(poly * poly + clamp_smoothing_mg_s**2))
-            if not getattr(fuel_model, "coasting_cut", True):
-                return pos
-            cut = cut_lo + slope * (v - v_lo)
-            return pos / (1 + ca.exp(-(a - cut) / cut_width_mps2))
+            def rate(v: ca.MX, a: ca.MX) -> ca.MX:
+                return smooth(v, a, clamp_smoothing_mg_s, ca.sqrt)
 
         n = self.n
         opti = ca.Opti()
@@ -113,3 +108,26 @@ class SpeedProfileNLP:
         a = np.asarray(sol.value(self._a), dtype=float).ravel()
         p = np.asarray(sol.value(self._p), dtype=float).ravel()
         return SpeedProfile(t, p, v, a, "solved", time.perf_counter() - start)
+
+
+def _polynomial_rate(fuel_model: object, limits: ProfileLimits, smoothing_mg_s: float, cut_width_mps2: float):  # noqa: ANN202
+    """The HBEFA rate as a CasADi expression of (v, a): smoothed clamp, logistic coasting cut."""
+    v_lo, v_hi = limits.v_min_mps, limits.v_cap_mps
+    cut_lo, cut_hi, cut_mid = (
+        float(fuel_model.coasting_decel_mps2(v))  # type: ignore[attr-defined]
+        for v in (v_lo, v_hi, 0.5 * (v_lo + v_hi))
+    )
+    slope = (cut_hi - cut_lo) / (v_hi - v_lo)
+    if abs(cut_lo + slope * 0.5 * (v_hi - v_lo) - cut_mid) > 1e-9:
+        raise ValueError("coasting threshold is not linear in speed over the operating range")
+    c = fuel_model.coefficients_g_h  # type: ignore[attr-defined]
+
+    def rate(v: ca.MX, a: ca.MX) -> ca.MX:
+        poly = (c[0] + c[1] * v * a + c[2] * v * a * a + c[3] * v + c[4] * v * v + c[5] * v * v * v) / 3.6
+        pos = 0.5 * (poly + ca.sqrt(poly * poly + smoothing_mg_s**2))
+        if not getattr(fuel_model, "coasting_cut", True):
+            return pos
+        cut = cut_lo + slope * (v - v_lo)
+        return pos / (1 + ca.exp(-(a - cut) / cut_width_mps2))
+
+    return rate

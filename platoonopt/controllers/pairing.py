@@ -70,6 +70,12 @@ class PairingSettings:
         v0_mps, v_cap_mps: cruise speed and V̂f, used to price late joins.
         chase_gain_g_per_m: fuel per metre at V0 minus that at V̂f (constant speed), what chasing
             saves per metre driven (negative where fuel per metre rises with speed).
+        saving_g_per_m: what a trailing member saves per platooned metre; ``None``: η·θ.
+        lead_saving_g_per_m: what a platoon's first member saves per metre while its first follower
+            drafts it, credited to that follower (0 with the paper's ΔF2).
+
+    With the electric truck (:class:`~platoonopt.consumption.PlatoonEnergy`) every ``_g`` value is in
+    Wh and the savings are the drag-reduced ones at the platoon's gap (η is not used).
     """
 
     gap_s: float
@@ -85,6 +91,8 @@ class PairingSettings:
     v_cap_mps: float = 0.0
     chase_gain_g_per_m: float = 0.0
     chase_beyond_platoon: bool = False
+    saving_g_per_m: float | None = None
+    lead_saving_g_per_m: float = 0.0
 
     def __post_init__(self) -> None:
         check_range("gap_s", self.gap_s, 0, None)
@@ -117,16 +125,19 @@ class PairingSettings:
         late_join_s: float = 0.0,
         chase_beyond_platoon: bool = False,
     ) -> PairingSettings:
-        """Settings of one junction with θ and the chase gain taken from ``fuel_model``.
+        """Settings of one junction with θ, the savings and the chase gain taken from ``fuel_model``
+        (a :class:`~platoonopt.consumption.CostModel`).
 
         Late joins are off where V̂f is not above V0 (nothing can chase).
         """
-        per_m = fuel_model.fuel_per_m_g(np.array([v0_mps, v_cap_mps]))  # type: ignore[attr-defined]
+        per_m = fuel_model.cost_per_m(np.array([v0_mps, v_cap_mps]))  # type: ignore[attr-defined]
+        member = fuel_model.platoon_saving_per_m(v0_mps, eta, False)  # type: ignore[attr-defined]
+        first = fuel_model.platoon_saving_per_m(v0_mps, eta, True)  # type: ignore[attr-defined]
         return cls(
             gap_s,
             max_platoon_size,
             eta,
-            fuel_model.theta_g_per_m(v0_mps),  # type: ignore[attr-defined]
+            float(fuel_model.cost_per_m(v0_mps)),  # type: ignore[attr-defined]
             d2_m,
             dict(downstream_m),
             grid_step_s,
@@ -136,7 +147,14 @@ class PairingSettings:
             v_cap_mps,
             float(per_m[0] - per_m[1]),
             chase_beyond_platoon,
+            member,
+            first - member,
         )
+
+    @property
+    def member_saving_g_per_m(self) -> float:
+        """Saving per platooned metre of a trailing member: ``saving_g_per_m``, else η·θ."""
+        return self.eta * self.theta_g_per_m if self.saving_g_per_m is None else self.saving_g_per_m
 
     @property
     def gap_steps(self) -> int:
@@ -221,6 +239,7 @@ class PairingGrid:
     anchored: bool = False
     bonus: np.ndarray | None = None
     earliest_s: np.ndarray | None = None  # absolute earliest passage of each vehicle
+    first_follow: np.ndarray | None = None  # follow, plus the leader's saving when i is a first follower
 
 
 def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: PairingSettings) -> PairingGrid:
@@ -273,6 +292,13 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
             bonus[i] = settings.keep_bonus_g
             follow[i] -= settings.keep_bonus_g
     ahead = np.array([v.members_ahead for v in ordered], dtype=int)
+    first_follow = None
+    if settings.lead_saving_g_per_m:
+        shared_m = [0.0] + [
+            shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+            for i in range(1, n)
+        ]
+        first_follow = follow - settings.lead_saving_g_per_m * np.asarray(shared_m)
     return PairingGrid(
         times,
         tuple(v.vehicle_id for v in ordered),
@@ -285,6 +311,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         bool(anchors),
         bonus,
         earliest,
+        first_follow,
     )
 
 
@@ -325,7 +352,7 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
             else:
                 add = np.full(g, np.inf)
                 add[: g - shift] = grid.member[i, shift:]
-                lead_block = lead_block + add + grid.follow[i]
+                lead_block = lead_block + add + _follow(grid, i, m == 2 and grid.ahead[j] == 0)
                 block = lead_block
             total = avail + block
             cand = total[: g - shift]
@@ -369,7 +396,8 @@ def solve_pairing(
             ids.append(grid.vehicle_ids[i])
             times.append(float(grid.times_s[t]))
             f1.append(float(cost))
-            f2.append(float(grid.follow[i] + grid.bonus[i]) if k > 0 else 0.0)
+            first_follower = k == 1 and grid.ahead[first] == 0
+            f2.append(float(_follow(grid, i, first_follower) + grid.bonus[i]) if k > 0 else 0.0)
         f1_total += sum(f1)
         f2_total += sum(f2)
         platoons.append(
@@ -378,3 +406,10 @@ def solve_pairing(
             )
         )
     return PairingResult(tuple(platoons), f1_total, f2_total, settings.step_s)
+
+
+def _follow(grid: PairingGrid, i: int, first_follower: bool) -> float:
+    """ΔF2 of vehicle i behind i − 1; a platoon's first follower also earns its leader's saving."""
+    if first_follower and grid.first_follow is not None:
+        return float(grid.first_follow[i])
+    return float(grid.follow[i])

@@ -54,6 +54,8 @@ class FuelSurrogate:
     for each φ the fit is linear in (r0, rv, ra, λ >= 0), and φ is found by a scan plus a bounded
     1-D refinement, so the fit is the global PSD-constrained optimum; then a small ridge makes the
     QP strictly convex. ``r0`` carries the c0 time term (a constant for a fixed arrival time).
+    Any :class:`~platoonopt.consumption.CostModel` can be fitted (its ``cost_rate_milli_s``): for the
+    electric truck the ``_mg_s`` values are mWh/s.
     """
 
     r0: float
@@ -84,7 +86,7 @@ class FuelSurrogate:
             np.linspace(-limits.decel_mps2, limits.accel_mps2, n_a),
         )
         v, a = v.ravel(), a.ravel()
-        f = np.asarray(fuel_model.rate_mg_s(v, a), dtype=float)
+        f = np.asarray(fuel_model.cost_rate_milli_s(v, a), dtype=float)  # type: ignore[attr-defined]
         lin = np.column_stack([np.ones_like(v), v, a])
         full = np.column_stack([lin, 0.5 * v * v, v * a, 0.5 * a * a])
         c = np.linalg.lstsq(full, f, rcond=None)[0]

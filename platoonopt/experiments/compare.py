@@ -188,6 +188,7 @@ def compare(
         progress: progress bar on stderr.
     """
     from platoonopt.fuel import FuelModel
+    from platoonopt.scenario.drafting import cost_model
     from platoonopt.scenario.spec import load_scenario
 
     seed_list = seeds_of(seeds)
@@ -203,11 +204,12 @@ def compare(
     # for catching up but before they earned their platoon saving.
     overrides.setdefault("drain_s", DEFAULT_DRAIN_S)
     scen = load_scenario(scenario if isinstance(scenario, str) else Path(scenario), overrides)
-    fuel = FuelModel.from_sumo(scen.params.cav_emission_class)
+    fuel = FuelModel.from_sumo(scen.params.cav_emission_class)  # the clairvoyant bound's
+    cost = cost_model(scen.params)  # r*: the electric truck's battery energy in electric mode
     if variant == CLOSED_LOOP:
         analytic, per_junction = _closed_loop(scen)
     else:
-        analytic, per_junction = _analytic(fuel, scen.params, variant).as_dict(), {}
+        analytic, per_junction = _analytic(cost, scen.params, variant).as_dict(), {}
     r_star = float(analytic["optimal_threshold_s"])
     run = _PolicyRuns(scenario, seed_list, overrides, workers, dask_address, progress)
     grids = _policy_grids(grid, r_star, scen.params, per_junction)
@@ -218,7 +220,7 @@ def compare(
     best = min(grid, key=lambda r: (means[threshold_policy(r)], r))
     bound_g = float(bounds["fuel_bound_g"].mean())
     poisson_variant = "complete" if variant == CLOSED_LOOP else variant
-    poisson = _poisson_optima(fuel, scen.params, poisson_variant, detections, len(seed_list))
+    poisson = _poisson_optima(cost, scen.params, poisson_variant, detections, len(seed_list))
     inputs = _inputs(scenario, overrides, scen.params, seed_list, grid, variant)
     result = ComparisonResult(
         scenario=scen.name,
