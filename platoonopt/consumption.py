@@ -12,7 +12,10 @@ model; with the electric truck the same numbers are Wh, and the command line lab
 - ``profile_cost(speeds, dt)``: a sampled speed series' total, integrated as SUMO does;
 - ``platoon_saving_per_m(v0, eta, first_follower)``: what one trailing member saves per platooned
   metre at V0: η·θ for fuel (the paper's ΔF2 = −η·θ·D2), the drag-reduced follower's saving (plus,
-  for a platoon's first follower, its leader's) for the electric truck, where η is not used.
+  for a platoon's first follower, its leader's) for the electric truck, where η is not used;
+- ``join_cost(v0)``: a fixed cost of each platoon join besides the maneuver (0 for fuel, the paper's
+  model; for the electric truck the battery energy lost in the speed excursion every CACC follower
+  drives while it closes in, see :meth:`PlatoonEnergy.join_cost`).
 
 :class:`PlatoonEnergy` is a thin adapter: every rate is :class:`~platoonopt.energy.EnergyModel`'s,
 the saving comes from :func:`~platoonopt.energy.drag_reduction` at one bumper-to-bumper gap (see
@@ -52,6 +55,8 @@ class CostModel(Protocol):
 
     def platoon_saving_per_m(self, v0_mps: float, eta: float, first_follower: bool = True) -> float: ...
 
+    def join_cost(self, v0_mps: float) -> float: ...
+
 
 @dataclass(frozen=True)
 class PlatoonEnergy:
@@ -60,16 +65,21 @@ class PlatoonEnergy:
     Attributes:
         model: the truck (SUMO's ``Energy/unknown`` parameters).
         gap_m: bumper-to-bumper gap of a settled platoon follower (m).
+        join_excursion_mps: how far above V0 a joining CACC follower drives while it closes in
+            (m/s; the closing margin of :mod:`platoonopt.sumo.cacc`).
     """
 
     model: EnergyModel
     gap_m: float
+    join_excursion_mps: float = 1.0
 
     cost_unit: ClassVar[str] = "Wh"
     emission_class: ClassVar[str] = SUMO_EMISSION_CLASS
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "gap_m", check_range("gap_m", self.gap_m, 0.0, 1000.0))
+        dv = check_range("join_excursion_mps", self.join_excursion_mps, 0.0, 100.0)
+        object.__setattr__(self, "join_excursion_mps", dv)
 
     @property
     def follower_reduction(self) -> float:
@@ -125,6 +135,18 @@ class PlatoonEnergy:
         up, down = 1.0 / m.propulsion_efficiency, m.recuperation_efficiency
         magnitude = sqrt(wheel_mwh_s * wheel_mwh_s + smoothing_mwh_s**2)
         return 0.5 * (up + down) * wheel_mwh_s + 0.5 * (up - down) * magnitude + m.aux_power_w / 3.6
+
+    def join_cost(self, v0_mps: float) -> float:
+        """Battery energy (Wh) lost in one speed excursion V0 → V0 + ``join_excursion_mps`` → V0.
+
+        Speeding up takes W/η_p from the battery and slowing down returns W·η_r, with
+        W = ½·(m + m_rot)·((V0 + Δv)² − V0²) the kinetic energy of the excursion: a loss of
+        W·(1/η_p − η_r) (44 % of W for the shipped truck), whatever the time it takes.
+        """
+        m = self.model
+        v0 = check_range("v0_mps", v0_mps, 0.0, None, lo_open=True)
+        kinetic_j = 0.5 * (m.mass_kg + m.rotating_mass_kg) * ((v0 + self.join_excursion_mps) ** 2 - v0**2)
+        return kinetic_j * (1.0 / m.propulsion_efficiency - m.recuperation_efficiency) / 3600.0
 
     # ------------------------------------------------------------------ helpers
     def drafting_saving_wh_per_m(self, v_mps: float, position: str) -> float:

@@ -307,6 +307,10 @@ class FuelModel:
         the same in every platoon position."""
         return eta * self.theta_g_per_m(v0_mps)
 
+    def join_cost(self, v0_mps: float) -> float:
+        """0 g: the paper's model charges a platoon join nothing beyond its maneuver and ΔF2."""
+        return 0.0
+
     # ------------------------------------------------------------------ volume
     def mg_to_ml(self, fuel_mg: ArrayLike) -> np.ndarray:
         """Fuel mass (mg) to volume (ml) with this model's density (mg / (g/l) = ml)."""

@@ -161,7 +161,7 @@ def arrival_table(
     fuel = (
         ramp_fuel_g(fuel_model, np.full_like(speeds, vs), a1, t1)
         + ramp_fuel_g(fuel_model, speeds, a3, t3)
-        + t2 * fuel_model.rate_mg_s(speeds, np.zeros_like(speeds)) / 1000.0
+        + t2 * fuel_model.cost_rate_milli_s(speeds, np.zeros_like(speeds)) / 1000.0  # type: ignore[attr-defined]
     )
     base = int(np.flatnonzero(speeds == ve)[0])
     order = np.argsort(duration, kind="stable")

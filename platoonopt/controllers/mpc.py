@@ -70,6 +70,9 @@ from platoonopt.errors import check_bool, check_range
 from platoonopt.params import BOUNDS, RunParams
 
 _DEFAULTS = RunParams()
+#: With the electric truck a member planned behind a predecessor joins it (and may switch to CACC)
+#: only within this time gap (s, at V0) or at the junction: see ``join_gap_m``.
+ELECTRIC_JOIN_GAP_S = 3.0
 
 
 @dataclass(frozen=True)
@@ -135,6 +138,7 @@ class MpcController:
         hard_braking: bool = True,
         hold_s: float = 4.0,
         chase_beyond_platoon: bool = True,
+        join_gap_m: float | None = None,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -152,6 +156,7 @@ class MpcController:
         self.chase_beyond_platoon = check_bool("chase_beyond_platoon", chase_beyond_platoon)
         self.late_join_s = check_range("late_join_s", late_join_s, 0, 600)
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
+        self.join_gap_m = None if join_gap_m is None else check_range("join_gap_m", join_gap_m, 0, 1000)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
         self._ctx: ControlContext | None = None
 
@@ -201,6 +206,10 @@ class MpcController:
         self._fb_join: dict[str, str | None] = {}
         self._plan_pred: dict[str, str | None] = {}
         self._chasing: set[str] = set()  # late members chasing their predecessor at V̂f
+        self._deferred: dict[str, tuple[str, str]] = {}  # member -> (planned predecessor, junction)
+        self._join_gap_m = self.join_gap_m
+        if self._join_gap_m is None and getattr(fuel, "cost_unit", "g") == "Wh":
+            self._join_gap_m = ELECTRIC_JOIN_GAP_S * context.v0_mps
         self._closing: dict[str, tuple[str, bool]] = {}  # follower past its junction -> (junction, seen zone)
         self._counts = dict(
             decisions=0, pairings=0, pairing_failures=0, solves=0, failures=0, fallbacks=0, late_joins=0
@@ -232,6 +241,7 @@ class MpcController:
                 self._fb_join,
                 self._plan_pred,
                 self._closing,
+                self._deferred,
             ):
                 store.pop(vid, None)
             self._speed_set.discard(vid)
@@ -288,6 +298,9 @@ class MpcController:
                     self._joined[vid] = state.predecessor_id
 
     def _on_passage(self, vid: str, jid: str, time_s: float, commands: list[Command]) -> None:
+        planned = self._deferred.pop(vid, None)
+        if planned is not None and planned[1] == jid:  # a deferred join: the member is at its slot
+            self._set_membership(vid, planned[0], jid, commands)
         pred = self._joined.get(vid)
         self._passed[jid] = _Passed(vid, time_s, self._routes.get(vid, ()))
         self._chasing.discard(vid)
@@ -426,7 +439,12 @@ class MpcController:
         speed = min(max(profile.speed_at(ctx.control_period_s), 0.0), ctx.v_cap_mps)
         out.append(SetSpeed(vid, float(speed)))
         self._speed_set.add(vid)
-        self._set_membership(vid, pred, jid, out)
+        near = state.leader_id == pred and (state.leader_gap_m or 0.0) <= (self._join_gap_m or 0.0)
+        if pred is None or self._join_gap_m is None or self._joined.get(vid) == pred or near:
+            self._set_membership(vid, pred, jid, out)
+        else:  # join once in place: a joined member within r1 closes by the CACC law, not this profile
+            self._set_membership(vid, None, jid, out)
+            self._deferred[vid] = (pred, jid)
 
     def _use_fallback(self, vid: str, jid: str, fb: list[Command], out: list[Command]) -> None:
         self._counts["fallbacks"] += 1
@@ -447,6 +465,7 @@ class MpcController:
             self._speed_set.discard(vid)
 
     def _set_membership(self, vid: str, pred: str | None, jid: str, out: list[Command]) -> None:
+        self._deferred.pop(vid, None)
         if self._joined.get(vid) == pred:
             return
         # only the link in front of vid changes: members planned behind it keep their links

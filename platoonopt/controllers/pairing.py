@@ -73,6 +73,7 @@ class PairingSettings:
         saving_g_per_m: what a trailing member saves per platooned metre; ``None``: η·θ.
         lead_saving_g_per_m: what a platoon's first member saves per metre while its first follower
             drafts it, credited to that follower (0 with the paper's ΔF2).
+        join_cost_g: fixed cost of every trailing member (0 with the paper's model).
 
     With the electric truck (:class:`~platoonopt.consumption.PlatoonEnergy`) every ``_g`` value is in
     Wh and the savings are the drag-reduced ones at the platoon's gap (η is not used).
@@ -93,6 +94,7 @@ class PairingSettings:
     chase_beyond_platoon: bool = False
     saving_g_per_m: float | None = None
     lead_saving_g_per_m: float = 0.0
+    join_cost_g: float = 0.0
 
     def __post_init__(self) -> None:
         check_range("gap_s", self.gap_s, 0, None)
@@ -149,6 +151,7 @@ class PairingSettings:
             chase_beyond_platoon,
             member,
             first - member,
+            float(fuel_model.join_cost(v0_mps)),  # type: ignore[attr-defined]
         )
 
     @property
@@ -279,7 +282,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
     earliest = np.array([v.passed_at_s if v.table is None else now_s + v.table.earliest_s for v in ordered])
     for i in range(1, n):
         shared = shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
-        follow[i] = platoon_saving_g(shared, settings)
+        follow[i] = platoon_saving_g(shared, settings) + settings.join_cost_g
         if shared <= 0:  # no common road after the junction: i cannot platoon behind i - 1
             member[i] = np.inf
             continue
