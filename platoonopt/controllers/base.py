@@ -37,7 +37,11 @@ class JunctionInfo:
 
 @dataclass(frozen=True)
 class ControlContext:
-    """Fixed facts of one run, given to :meth:`Controller.reset` before the first step."""
+    """Fixed facts of one run, given to :meth:`Controller.reset` before the first step.
+
+    ``fuel_model`` is the :class:`~platoonopt.consumption.CostModel` the run's trucks are priced with:
+    the HBEFA fuel model (g), or the electric truck's battery energy (Wh) with ``powertrain="electric"``.
+    """
 
     junctions: tuple[JunctionInfo, ...]
     v0_mps: float

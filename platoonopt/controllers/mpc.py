@@ -29,6 +29,11 @@ Late joins. Since a CACC follower closes its gap within r1 in proportion to it
 members) default to 60 s, and a late member may chase past the end of the shared road
 (``chase_beyond_platoon``); ``docs/design/mpc.md`` has the fuel measured for each setting.
 
+Cost model. Pairing, maneuver tables and the QP price ``context.fuel_model``, any
+:class:`~platoonopt.consumption.CostModel`: the HBEFA fuel model, or in electric mode the electric
+truck's battery energy, whose pairing also charges each member the join cost of the CACC closing
+excursion (see ``join_gap_m`` for when members join there).
+
 Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
 :class:`~platoonopt.controllers.threshold.ThresholdController` runs alongside on the same
 observations, and its commands for that vehicle are used. Counters and decision latencies are
@@ -118,6 +123,12 @@ class MpcController:
         chase_beyond_platoon: let a late member chase past the end of the road it shares with its
             predecessor (the chase then pays through speed alone, where fuel per metre falls with
             speed); False requires every late join to end in a platoon.
+        join_gap_m: a planned member is told to join its predecessor only once it drives at most this
+            far behind it (SUMO's leader gap) or when it passes the junction; until then its own profile
+            brings it in. ``None``: join as soon as planned, except with a cost model in Wh (the electric
+            truck), where it is :data:`ELECTRIC_JOIN_GAP_S` at V0: a joined member within r1 closes by the
+            CACC law at up to V̂f, and every such speed excursion loses the recuperation share of its
+            kinetic energy (``docs/design/drafting-in-sumo.md``).
     """
 
     name = "mpc"

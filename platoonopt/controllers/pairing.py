@@ -2,7 +2,8 @@
 
 Given the controlled vehicles approaching one junction (both branches), choose platoons and their
 meeting times to minimise the summed ΔF1 + ΔF2 (paper, "Minimizing Fuel Consumption": ΔTC_k =
-ΔF1^k + ΔF2^k) under the FuelModel:
+ΔF1^k + ΔF2^k) under the cost model (:class:`~platoonopt.consumption.CostModel`; the FuelModel's
+fuel in g, or the electric truck's battery energy in Wh):
 
 - ΔF1 of each vehicle is the fuel of its arrival maneuver minus that of cruising on at V0
   (:mod:`platoonopt.controllers.maneuver`, the ``complete`` shape, c0 kept).

@@ -1,0 +1,56 @@
+"""The MPC on the electric truck's battery energy, on synthetic observations (the point-mass plant)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from platoonopt.consumption import PlatoonEnergy
+from platoonopt.controllers.base import JoinPlatoon, SetSpeed
+from platoonopt.controllers.mpc import ELECTRIC_JOIN_GAP_S, MpcController
+from platoonopt.controllers.pairing import PairingSettings
+from platoonopt.params import RunParams
+from platoonopt.scenario.drafting import cost_model
+from tests.controllers.test_mpc import V0, V_CAP, Plant, Truck, context, joins
+
+ELECTRIC = cost_model(RunParams(powertrain="electric"))
+
+
+def run_electric(trucks: list[Truck], d2_m: float, until_s: float = 150.0) -> tuple[MpcController, Plant]:
+    ctrl = MpcController(platoon_gap_s=1.0)
+    ctrl.reset(dataclasses.replace(context(d2_m), fuel_model=ELECTRIC))
+    plant = Plant(trucks)
+    plant.run(ctrl, until_s)
+    return ctrl, plant
+
+
+def test_the_pairing_prices_the_electric_truck_in_wh() -> None:
+    assert isinstance(ELECTRIC, PlatoonEnergy)
+    s = PairingSettings.for_junction(
+        ELECTRIC, 1000.0, {}, gap_s=1.0, max_platoon_size=4, eta=0.1, v0_mps=V0, v_cap_mps=V_CAP
+    )
+    assert s.member_saving_g_per_m == ELECTRIC.platoon_saving_per_m(V0, 0.1, False)
+    assert s.lead_saving_g_per_m > 0.0 and s.join_cost_g == ELECTRIC.join_cost(V0)
+    assert s.chase_gain_g_per_m < 0.0  # energy per metre rises with speed
+
+
+def test_no_pair_when_coordinating_costs_energy() -> None:
+    # 3 s apart: cheap to catch up, but over D2 = 1 km drafting saves less than closing in costs
+    ctrl, plant = run_electric([Truck("a", "main", 1.0), Truck("b", "ramp", 4.0)], d2_m=1000.0)
+    saving_wh = 1000.0 * ELECTRIC.platoon_saving_per_m(V0, 0.1)
+    assert saving_wh < ELECTRIC.join_cost(V0)
+    assert joins(plant) == []
+    assert all(not isinstance(c, SetSpeed) for _, cmds in plant.log for c in cmds)
+    assert ctrl.stats()["solves"] == 0
+
+
+def test_the_same_pair_platoons_over_a_long_road_and_joins_at_the_junction() -> None:
+    ctrl, plant = run_electric([Truck("a", "main", 1.0), Truck("b", "ramp", 4.0)], d2_m=20000.0)
+    a, b = plant.trucks
+    assert joins(plant) == [("b", "a")]
+    assert b.passed_s - a.passed_s == pytest.approx(ctrl.platoon_gap_s, abs=0.6)  # on the planned profiles
+    # b was never told to follow a within ELECTRIC_JOIN_GAP_S of it: it joined when it passed the junction
+    (joined_s,) = [t for t, cmds in plant.log for c in cmds if isinstance(c, JoinPlatoon)]
+    assert b.passed_s <= joined_s < b.passed_s + 1.0
+    assert ELECTRIC_JOIN_GAP_S * V0 < 150.0  # the executor's r1: joining earlier would hand b to CACC
