@@ -54,3 +54,20 @@ def test_the_same_pair_platoons_over_a_long_road_and_joins_at_the_junction() -> 
     (joined_s,) = [t for t, cmds in plant.log for c in cmds if isinstance(c, JoinPlatoon)]
     assert b.passed_s <= joined_s < b.passed_s + 1.0
     assert ELECTRIC_JOIN_GAP_S * V0 < 150.0  # the executor's r1: joining earlier would hand b to CACC
+
+
+def test_the_nlp_plans_on_the_smooth_battery_rate_and_beats_the_qp() -> None:
+    from platoonopt.controllers.nlp import SpeedProfileNLP
+    from platoonopt.controllers.qp import FuelSurrogate, ProfileLimits, SpeedProfileQP
+
+    limits = ProfileLimits(0.5 * V0, V_CAP, 0.5, 1.0)
+    qp = SpeedProfileQP(FuelSurrogate.fit(ELECTRIC, limits), limits, 30)
+    nlp = SpeedProfileNLP(ELECTRIC, limits, 30)
+    dist_m, duration_s = 600.0, 600.0 / V0 - 4.0  # gain 4 s over 600 m
+    q = qp.solve(dist_m, duration_s, V0, V0, "b")
+    n = nlp.solve(dist_m, duration_s, V0, V0, initial=q)
+    assert q.ok and n.ok
+    assert n.position_m[-1] == pytest.approx(dist_m, abs=1e-6) and n.speed_mps[-1] == pytest.approx(
+        V0, abs=1e-6
+    )
+    assert n.fuel_g(ELECTRIC) <= q.fuel_g(ELECTRIC) + 1e-6  # Wh: the exact model, not the surrogate
