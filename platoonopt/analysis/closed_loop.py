@@ -26,6 +26,11 @@ time on the road (c0 per second for HBEFA3 heavy-duty trucks). This module model
 
 Chains under Poisson arrivals and the expected cost per vehicle are those of
 :mod:`platoonopt.analysis.arrivals`, with this member cost in place of the paper's.
+
+The fuel model may be any :class:`~platoonopt.consumption.CostModel`: with the electric truck every
+result is battery energy in Wh (the ``_g`` names keep the fuel model's), the rate integrated is SUMO's
+Energy model (its only time term is the auxiliary power) and the credit per platooned metre is the
+drag-reduced saving at the platoon's gap (the first follower's includes its leader's) instead of η·θ.
 """
 
 from __future__ import annotations
@@ -44,7 +49,7 @@ from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS, RunParams
 
 if TYPE_CHECKING:
-    from platoonopt.fuel import FuelModel
+    from platoonopt.consumption import CostModel as FuelModel
 
 __all__ = [
     "SEARCH_MAX_S",
@@ -316,7 +321,7 @@ class _Terms:
         return self.maneuver_g + self.credit_g + self.time_cost_g + self.merge_g
 
 
-def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, theta: float) -> _Terms:
+def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, saving: float) -> _Terms:
     """Every term of the k-th member's cost at total headways ``s`` (validated inputs)."""
     v0, vf, a, b = j.v0_mps, j.v_cap_mps, j.accel_mps2, j.decel_mps2
     d_b = (vf**2 - v0**2) / (2.0 * b)
@@ -330,7 +335,7 @@ def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, 
     # Member k dips when any of the k links ahead of it (its own included) merges two approaches.
     dips = 1.0 - (1.0 - j.cross_share) ** k
     merge = dips * merge_dip_fuel_g(integ, merge_dip_mps(v0, j.gap_s, a, b), v0, a, b)
-    return _Terms(t, x, plat, fuel, -j.eta * theta * plat, -j.value_of_time_g_per_s * t, merge)
+    return _Terms(t, x, plat, fuel, -saving * plat, -j.value_of_time_g_per_s * t, merge)
 
 
 def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJunction) -> MemberCost:
@@ -342,10 +347,10 @@ def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJuncti
     D2, at no value of time, it is exactly the complete variant's ΔTC (eq. ``Eq:final_fuel_consumption``).
     """
     integ = FuelIntegrator(fuel_model, junction.v_cap_mps * 1.01 + 0.1)
-    theta = fuel_model.theta_g_per_m(junction.v0_mps)
+    saving = {first: _saving(fuel_model, junction, first) for first in (True, False)}
 
     def cost(s: np.ndarray, k: int) -> np.ndarray:
-        return _terms(junction, integ, np.asarray(s, dtype=float), k, theta).cost_g
+        return _terms(junction, integ, np.asarray(s, dtype=float), k, saving[k == 1]).cost_g
 
     return cost
 
@@ -358,7 +363,7 @@ def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: 
 
     s = np.atleast_1d(np.asarray(s_s, dtype=float))
     integ = FuelIntegrator(fuel_model, junction.v_cap_mps * 1.01 + 0.1)
-    t = _terms(junction, integ, s, k, fuel_model.theta_g_per_m(junction.v0_mps))
+    t = _terms(junction, integ, s, k, _saving(fuel_model, junction, k == 1))
     return pd.DataFrame(
         {
             "headway_s": s,
@@ -372,6 +377,11 @@ def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: 
             "cost_g": t.cost_g,
         }
     )
+
+
+def _saving(fuel_model: FuelModel, junction: ClosedLoopJunction, first_follower: bool) -> float:
+    """Credit per platooned metre (g/m, or Wh/m): η·θ for fuel, the drafting saving for the electric truck."""
+    return fuel_model.platoon_saving_per_m(junction.v0_mps, junction.eta, first_follower)
 
 
 def closed_loop_cost_g(threshold_s: float, fuel_model: FuelModel, junction: ClosedLoopJunction) -> float:

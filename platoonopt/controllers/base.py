@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, Literal, Protocol, runtime_checkable
 from platoonopt.errors import ConfigError
 
 if TYPE_CHECKING:
-    from platoonopt.fuel import FuelModel
+    from platoonopt.consumption import CostModel
 
 Branch = Literal["main", "ramp"]
 
@@ -40,7 +40,11 @@ class JunctionInfo:
 
 @dataclass(frozen=True)
 class ControlContext:
-    """Fixed facts of one run, given to :meth:`Controller.reset` before the first step."""
+    """Fixed facts of one run, given to :meth:`Controller.reset` before the first step.
+
+    ``fuel_model`` is the :class:`~platoonopt.consumption.CostModel` the run's trucks are priced with:
+    the HBEFA fuel model (g), or the electric truck's battery energy (Wh) with ``powertrain="electric"``.
+    """
 
     junctions: tuple[JunctionInfo, ...]
     v0_mps: float
@@ -50,7 +54,7 @@ class ControlContext:
     eta: float
     step_length_s: float
     control_period_s: float
-    fuel_model: FuelModel | None = None
+    fuel_model: CostModel | None = None
     seed: int = 0
     v_min_mps: float = 0.0
     r1_m: float = 150.0

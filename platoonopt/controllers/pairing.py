@@ -2,7 +2,8 @@
 
 Given the controlled vehicles approaching one junction (both branches), choose platoons and their
 meeting times to minimise the summed ΔF1 + ΔF2 (paper, "Minimizing Fuel Consumption": ΔTC_k =
-ΔF1^k + ΔF2^k) under the FuelModel:
+ΔF1^k + ΔF2^k) under the cost model (:class:`~platoonopt.consumption.CostModel`; the FuelModel's
+fuel in g, or the electric truck's battery energy in Wh):
 
 - ΔF1 of each vehicle is the fuel of its arrival maneuver minus that of cruising on at V0
   (:mod:`platoonopt.controllers.maneuver`, the ``complete`` shape, c0 kept).
@@ -73,6 +74,13 @@ class PairingSettings:
         value_of_time_g_per_s: grams of fuel a second of delay is worth: a leader or member passing
             the junction t seconds after its uncoordinated arrival costs this × t more (t < 0: less).
             Time a late member gains by chasing after the junction is not counted.
+        saving_g_per_m: what a trailing member saves per platooned metre; ``None``: η·θ.
+        lead_saving_g_per_m: what a platoon's first member saves per metre while its first follower
+            drafts it, credited to that follower (0 with the paper's ΔF2).
+        join_cost_g: fixed cost of every trailing member (0 with the paper's model).
+
+    With the electric truck (:class:`~platoonopt.consumption.PlatoonEnergy`) every ``_g`` value is in
+    Wh and the savings are the drag-reduced ones at the platoon's gap (η is not used).
     """
 
     gap_s: float
@@ -88,6 +96,9 @@ class PairingSettings:
     v_cap_mps: float = 0.0
     chase_gain_g_per_m: float = 0.0
     chase_beyond_platoon: bool = False
+    saving_g_per_m: float | None = None
+    lead_saving_g_per_m: float = 0.0
+    join_cost_g: float = 0.0
     value_of_time_g_per_s: float = 0.0
 
     def __post_init__(self) -> None:
@@ -123,16 +134,19 @@ class PairingSettings:
         chase_beyond_platoon: bool = False,
         value_of_time_g_per_s: float = 0.0,
     ) -> PairingSettings:
-        """Settings of one junction with θ and the chase gain taken from ``fuel_model``.
+        """Settings of one junction with θ, the savings and the chase gain taken from ``fuel_model``
+        (a :class:`~platoonopt.consumption.CostModel`).
 
         Late joins are off where V̂f is not above V0 (nothing can chase).
         """
-        per_m = fuel_model.fuel_per_m_g(np.array([v0_mps, v_cap_mps]))  # type: ignore[attr-defined]
+        per_m = fuel_model.cost_per_m(np.array([v0_mps, v_cap_mps]))  # type: ignore[attr-defined]
+        member = fuel_model.platoon_saving_per_m(v0_mps, eta, False)  # type: ignore[attr-defined]
+        first = fuel_model.platoon_saving_per_m(v0_mps, eta, True)  # type: ignore[attr-defined]
         return cls(
             gap_s,
             max_platoon_size,
             eta,
-            fuel_model.theta_g_per_m(v0_mps),  # type: ignore[attr-defined]
+            float(fuel_model.cost_per_m(v0_mps)),  # type: ignore[attr-defined]
             d2_m,
             dict(downstream_m),
             grid_step_s,
@@ -142,8 +156,16 @@ class PairingSettings:
             v_cap_mps,
             float(per_m[0] - per_m[1]),
             chase_beyond_platoon,
+            member,
+            first - member,
+            float(fuel_model.join_cost(v0_mps)),  # type: ignore[attr-defined]
             value_of_time_g_per_s,
         )
+
+    @property
+    def member_saving_g_per_m(self) -> float:
+        """Saving per platooned metre of a trailing member: ``saving_g_per_m``, else η·θ."""
+        return self.eta * self.theta_g_per_m if self.saving_g_per_m is None else self.saving_g_per_m
 
     @property
     def gap_steps(self) -> int:
@@ -228,6 +250,7 @@ class PairingGrid:
     anchored: bool = False
     bonus: np.ndarray | None = None
     earliest_s: np.ndarray | None = None  # absolute earliest passage of each vehicle
+    first_follow: np.ndarray | None = None  # follow, plus the leader's saving when i is a first follower
 
 
 def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: PairingSettings) -> PairingGrid:
@@ -267,7 +290,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
     earliest = np.array([v.passed_at_s if v.table is None else now_s + v.table.earliest_s for v in ordered])
     for i in range(1, n):
         shared = shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
-        follow[i] = platoon_saving_g(shared, settings)
+        follow[i] = platoon_saving_g(shared, settings) + settings.join_cost_g
         if shared <= 0:  # no common road after the junction: i cannot platoon behind i - 1
             member[i] = np.inf
             continue
@@ -286,6 +309,13 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
                 member[i] += delay_g
                 lead[i] += delay_g
     ahead = np.array([v.members_ahead for v in ordered], dtype=int)
+    first_follow = None
+    if settings.lead_saving_g_per_m:
+        shared_m = [0.0] + [
+            shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+            for i in range(1, n)
+        ]
+        first_follow = follow - settings.lead_saving_g_per_m * np.asarray(shared_m)
     return PairingGrid(
         times,
         tuple(v.vehicle_id for v in ordered),
@@ -298,6 +328,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         bool(anchors),
         bonus,
         earliest,
+        first_follow,
     )
 
 
@@ -338,7 +369,7 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
             else:
                 add = np.full(g, np.inf)
                 add[: g - shift] = grid.member[i, shift:]
-                lead_block = lead_block + add + grid.follow[i]
+                lead_block = lead_block + add + _follow(grid, i, m == 2 and grid.ahead[j] == 0)
                 block = lead_block
             total = avail + block
             cand = total[: g - shift]
@@ -382,7 +413,8 @@ def solve_pairing(
             ids.append(grid.vehicle_ids[i])
             times.append(float(grid.times_s[t]))
             f1.append(float(cost))
-            f2.append(float(grid.follow[i] + grid.bonus[i]) if k > 0 else 0.0)
+            first_follower = k == 1 and grid.ahead[first] == 0
+            f2.append(float(_follow(grid, i, first_follower) + grid.bonus[i]) if k > 0 else 0.0)
         f1_total += sum(f1)
         f2_total += sum(f2)
         platoons.append(
@@ -391,3 +423,10 @@ def solve_pairing(
             )
         )
     return PairingResult(tuple(platoons), f1_total, f2_total, settings.step_s)
+
+
+def _follow(grid: PairingGrid, i: int, first_follower: bool) -> float:
+    """ΔF2 of vehicle i behind i − 1; a platoon's first follower also earns its leader's saving."""
+    if first_follower and grid.first_follow is not None:
+        return float(grid.first_follow[i])
+    return float(grid.follow[i])

@@ -6,7 +6,9 @@ times ``cav_ratio``; :func:`platoonopt.analysis.closed_loop.closed_loop_threshol
 threshold. :meth:`ScenarioThresholds.overrides` turns the result into ``threshold_s.<J>`` parameters,
 which is how ``threshold_s = "auto"`` is resolved before a run. With ``by_size``, each junction also
 gets its thresholds by platoon position (:mod:`platoonopt.analysis.size_thresholds`), which resolve
-``threshold_s_by_size = "auto"`` (:meth:`ScenarioThresholds.size_overrides`).
+``threshold_s_by_size = "auto"`` (:meth:`ScenarioThresholds.size_overrides`). With
+``powertrain="electric"`` the model prices battery energy (:func:`platoonopt.scenario.drafting.cost_model`):
+the expected cost is then in Wh per truck, and :meth:`ScenarioThresholds.as_dict` names it so.
 """
 
 from __future__ import annotations
@@ -76,6 +78,7 @@ class ScenarioThresholds:
     scenario: str
     emission_class: str
     junctions: Mapping[str, JunctionThreshold]
+    cost_unit: str = "g"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "junctions", MappingProxyType(dict(self.junctions)))
@@ -93,11 +96,16 @@ class ScenarioThresholds:
         }
 
     def as_dict(self) -> dict[str, object]:
-        return {
+        from platoonopt.consumption import in_cost_unit
+
+        out = {
             "scenario": self.scenario,
             "emission_class": self.emission_class,
             "junctions": {jid: j.as_dict() for jid, j in self.junctions.items()},
         }
+        if self.cost_unit != "g":
+            out = {**in_cost_unit(out, self.cost_unit), "cost_unit": self.cost_unit}
+        return out
 
 
 def scenario_thresholds(scenario: Scenario, by_size: bool = False) -> ScenarioThresholds:
@@ -106,12 +114,12 @@ def scenario_thresholds(scenario: Scenario, by_size: bool = False) -> ScenarioTh
     thresholds by platoon position."""
     from platoonopt.analysis.closed_loop import ClosedLoopJunction, closed_loop_threshold, cross_share
     from platoonopt.analysis.size_thresholds import closed_loop_size_thresholds
-    from platoonopt.fuel import FuelModel
     from platoonopt.scenario.build import build, demand_flows, speed_limit_mps
+    from platoonopt.scenario.drafting import cost_model
     from platoonopt.scenario.network import read_network
 
     params = scenario.params
-    fuel_model = FuelModel.from_sumo(params.cav_emission_class)
+    fuel_model = cost_model(params)
     with tempfile.TemporaryDirectory(prefix="platoonopt-thresholds-") as tmp:
         built = build(scenario, Path(tmp) / "built", seed=0)
         net = read_network(built.net_file)
@@ -166,7 +174,7 @@ def scenario_thresholds(scenario: Scenario, by_size: bool = False) -> ScenarioTh
             sized.thresholds_s if sized is not None else (),
             sized.expected_cost_g_per_vehicle if sized is not None else None,
         )
-    return ScenarioThresholds(scenario.name, fuel_model.emission_class, out)
+    return ScenarioThresholds(scenario.name, fuel_model.emission_class, out, fuel_model.cost_unit)
 
 
 def split_auto(overrides: Mapping[str, object]) -> tuple[dict[str, object], tuple[str, ...]]:
