@@ -227,9 +227,12 @@ def compare(
         analytic, per_junction = _analytic(cost, scen.params, variant).as_dict(), {}
     analytic["by_size"] = closed.size_overrides()
     r_star = float(analytic["optimal_threshold_s"])
-    run = _PolicyRuns(scenario, seed_list, overrides, workers, dask_address, progress)
     grids = _policy_grids(grid, r_star, scen.params, per_junction, closed.size_overrides())
-    table, bounds, detections = run.simulate(scen, fuel, grids, out)
+    from platoonopt.sweep.backends import dask_client
+
+    with dask_client(dask_address) as client:  # an unreachable scheduler fails before any write
+        run = _PolicyRuns(scenario, seed_list, overrides, workers, client, progress)
+        table, bounds, detections = run.simulate(scen, fuel, grids, out)
     runs = tables.runs_frame(table, grid, r_star, seed_list)
     by = "total_cost_g" if scen.params.value_of_time_g_per_s > 0 else "total_fuel_g"
     by = tables.ENERGY if tables.ENERGY in runs.columns else by  # electric: battery energy
@@ -331,7 +334,7 @@ class _PolicyRuns:
     seeds: tuple[int, ...]
     overrides: Mapping[str, Any]
     workers: int | None
-    dask_address: str | None
+    dask_address: Any
     progress: bool
 
     def simulate(

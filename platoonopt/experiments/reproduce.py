@@ -217,7 +217,24 @@ def run_experiments(
     stream: TextIO | None = None,
 ) -> Reproduction:
     """Run the given experiments (any subset or variant of :func:`experiments`) and report on them;
-    with ``estimate``, print the expected wall time first."""
+    with ``estimate``, print the expected wall time first. A scheduler address in ``dask`` is connected
+    to before anything is written."""
+    from platoonopt.sweep.backends import dask_client
+
+    with dask_client(dask) as client:
+        return _run_experiments(exps, out, quick, workers, client, progress, estimate, stream)
+
+
+def _run_experiments(
+    exps: Sequence[Experiment],
+    out: str | os.PathLike[str],
+    quick: bool,
+    workers: int | None,
+    dask: Any,
+    progress: bool,
+    estimate: bool,
+    stream: TextIO | None,
+) -> Reproduction:
     from platoonopt.experiments.report import write_report
 
     stream = stream or sys.stderr

@@ -261,12 +261,15 @@ def validate(
     grid = QUICK_GRID_S if quick else FULL_GRID_S
     extra = dict(overrides or {})
     # Every case's parameters and r* are checked before the first run, so bad input leaves nothing.
-    runners = [_CaseRuns(case, extra, n_seeds, grid, workers, dask_address, progress) for case in chosen]
-    plans = [runner.plan() for runner in runners]
-    results = []
-    for runner, plan in zip(runners, plans, strict=True):
-        case_out = Path(out) / "cases" / runner.case.name if out is not None else None
-        results.append(runner.run(plan, case_out))
+    from platoonopt.sweep.backends import dask_client
+
+    with dask_client(dask_address) as client:  # an unreachable scheduler fails before any write
+        runners = [_CaseRuns(case, extra, n_seeds, grid, workers, client, progress) for case in chosen]
+        plans = [runner.plan() for runner in runners]
+        results = []
+        for runner, plan in zip(runners, plans, strict=True):
+            case_out = Path(out) / "cases" / runner.case.name if out is not None else None
+            results.append(runner.run(plan, case_out))
     result = ValidationResult(
         cases=tuple(results),
         quick=quick,
@@ -297,7 +300,7 @@ class _CaseRuns:
     seeds: int
     grid_s: tuple[float, ...]
     workers: int | None
-    dask_address: str | None
+    dask_address: Any
     progress: bool
 
     def overrides(self) -> dict[str, Any]:

@@ -296,19 +296,36 @@ def _stop(procs: Sequence[subprocess.Popen], grace_s: float = 5.0) -> None:
             proc.kill()
 
 
-def _execute_dask(specs: Sequence[Any], dask: Any) -> Iterator[tuple[Any, Outcome]]:
+@contextlib.contextmanager
+def dask_client(dask: Any) -> Iterator[Any]:
+    """The ``distributed.Client`` for ``dask``: connected here for an address (and closed at the end),
+    passed through for a client or ``None``. Connecting first means an unreachable scheduler is a
+    one-line error before anything is written."""
+    if not isinstance(dask, str):
+        yield dask
+        return
     try:
         import distributed
     except ImportError:  # pragma: no cover - dask[distributed] is a dependency
         raise ConfigError("--dask", "dask.distributed is not installed") from None
-    own_client = isinstance(dask, str)
-    if own_client:
-        try:
-            client = distributed.Client(dask, timeout="10s", set_as_default=False)
-        except (OSError, TimeoutError) as exc:
-            raise ConfigError("--dask", f"cannot connect to scheduler {dask!r}: {exc}") from None
-    else:
-        client = dask
+    try:
+        client = distributed.Client(dask, timeout="10s", set_as_default=False)
+    except (OSError, TimeoutError) as exc:
+        raise ConfigError("--dask", f"cannot connect to scheduler {dask!r}: {exc}") from None
+    try:
+        yield client
+    finally:
+        client.close()
+
+
+def _execute_dask(specs: Sequence[Any], dask: Any) -> Iterator[tuple[Any, Outcome]]:
+    import distributed
+
+    with dask_client(dask) as client:
+        yield from _gather_dask(specs, client, distributed)
+
+
+def _gather_dask(specs: Sequence[Any], client: Any, distributed: Any) -> Iterator[tuple[Any, Outcome]]:
     try:
         futures = {
             client.submit(run_isolated, spec.to_json(), key=f"platoonopt-run-{spec.run_id}", pure=False): spec
@@ -324,5 +341,3 @@ def _execute_dask(specs: Sequence[Any], dask: Any) -> Iterator[tuple[Any, Outcom
     finally:
         for future in futures:
             future.cancel()
-        if own_client:
-            client.close()

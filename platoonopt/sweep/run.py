@@ -72,7 +72,10 @@ def sweep(
     workers = sweep_backends.check_workers(workers)
     store = sweep_store.SweepStore(Path(out)) if out is not None else None
     records: dict[str, dict[str, Any]] = {}
-    with store.locked() if store is not None else contextlib.nullcontext():
+    with (
+        sweep_backends.dask_client(dask) as dask,
+        store.locked() if store is not None else contextlib.nullcontext(),
+    ):
         if store is not None:
             store.clean_partial()
             records = store.load_records({s.run_id for s in specs})

@@ -59,3 +59,24 @@ def test_dask_client_object_and_resume(tmp_path, cluster):
     pd.testing.assert_frame_equal(second.iloc[:2], first)
     after = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "out" / "runs").iterdir()}
     assert {k: after[k] for k in stamps} == stamps and len(after) == 3
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("sweep", "single-junction", "--grid", "threshold_s=5"),
+        ("compare", "single-junction"),
+        ("validate", "--quick"),
+        ("reproduce", "--quick"),
+    ],
+    ids=lambda a: a[0],
+)
+def test_an_unreachable_scheduler_is_one_line_and_leaves_no_folder(argv, tmp_path, capsys):
+    from platoonopt.cli import main
+
+    out = tmp_path / "out"
+    # Port 1 on the loopback: nothing listens there, so the connection is refused or times out.
+    code = main([*argv, "--dask", "tcp://127.0.0.1:1", "--out", str(out), "--quiet"])
+    err = [line for line in capsys.readouterr().err.splitlines() if line.strip()]
+    assert code == 2 and len(err) == 1 and "--dask" in err[0] and "cannot connect" in err[0]
+    assert not out.exists()
