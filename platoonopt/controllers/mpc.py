@@ -44,6 +44,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from platoonopt.controllers.arrivals import ArrivalTabulator
 from platoonopt.controllers.base import (
     Command,
     ControlContext,
@@ -56,7 +57,7 @@ from platoonopt.controllers.base import (
     register_controller,
 )
 from platoonopt.controllers.closing import close_step
-from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits, arrival_table, envelope
+from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits, envelope
 from platoonopt.controllers.pairing import (
     InfeasiblePairing,
     PairingResult,
@@ -65,6 +66,7 @@ from platoonopt.controllers.pairing import (
     solve_pairing,
 )
 from platoonopt.controllers.qp import FuelSurrogate, ProfileLimits, SpeedProfileQP
+from platoonopt.controllers.replan import JunctionPlan, PlanKey, Track
 from platoonopt.controllers.threshold import ThresholdController
 from platoonopt.errors import check_bool, check_range
 from platoonopt.params import BOUNDS, RunParams
@@ -135,6 +137,8 @@ class MpcController:
         hard_braking: bool = True,
         hold_s: float = 4.0,
         chase_beyond_platoon: bool = True,
+        replan_tol_m: float = 2.0,
+        replan_tol_mps: float = 0.5,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -151,6 +155,8 @@ class MpcController:
         self.hold_s = check_range("hold_s", hold_s, 0, 60)
         self.chase_beyond_platoon = check_bool("chase_beyond_platoon", chase_beyond_platoon)
         self.late_join_s = check_range("late_join_s", late_join_s, 0, 600)
+        self.replan_tol_m = check_range("replan_tol_m", replan_tol_m, 0, 1000)
+        self.replan_tol_mps = check_range("replan_tol_mps", replan_tol_mps, 0, 100)
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
         self._ctx: ControlContext | None = None
@@ -170,6 +176,7 @@ class MpcController:
             ManeuverLimits(v_min, context.v_cap_mps, 0.9 * context.accel_mps2, 0.9 * decel, context.v0_mps)
             for decel in dict.fromkeys((self.gentle_decel_mps2, self.planning_decel_mps2))
         )
+        self._tabulators = tuple(ArrivalTabulator(m, fuel) for m in self._maneuvers)
         limits = ProfileLimits(
             v_min, context.v_cap_mps, context.accel_mps2, self.planning_decel_mps2, self.jerk_mps3
         )
@@ -203,20 +210,27 @@ class MpcController:
         self._chasing: set[str] = set()  # late members chasing their predecessor at V̂f
         self._closing: dict[str, tuple[str, bool]] = {}  # follower past its junction -> (junction, seen zone)
         self._counts = dict(
-            decisions=0, pairings=0, pairing_failures=0, solves=0, failures=0, fallbacks=0, late_joins=0
+            decisions=0,
+            pairings=0,
+            pairing_failures=0,
+            solves=0,
+            failures=0,
+            fallbacks=0,
+            late_joins=0,
+            plans_kept=0,
+            profiles_kept=0,
         )
+        self._plans: dict[str, JunctionPlan] = {}
         self._latency_s: list[float] = []
         self._qp_s: list[float] = []
 
     def decide(self, observation: Observation) -> Sequence[Command]:
         start = time.perf_counter()
         ctx = self._context()
-        fb_commands = list(self._fallback.decide(observation))
-        for cmd in fb_commands:
-            if isinstance(cmd, JoinPlatoon):
-                self._fb_join[cmd.vehicle_id] = cmd.leader_id
-            elif isinstance(cmd, LeavePlatoon):
-                self._fb_join[cmd.vehicle_id] = None
+        # the fallback rule sees every observation; it steers a vehicle only when handed one
+        self._observation = observation
+        fb_commands = self._fallback.observe(observation)
+        self._note_fallback_links(fb_commands)
         commands: list[Command] = []
         self._sync_links(observation)
         for event in observation.detections:
@@ -237,17 +251,16 @@ class MpcController:
             self._speed_set.discard(vid)
             self._chasing.discard(vid)
             self._qp.forget(vid)
+        zones: dict[str, list[VehicleState]] = {}
+        for s in observation.vehicles.values():
+            if s.junction_id is not None and s.dist_to_junction_m is not None:
+                zones.setdefault(s.junction_id, []).append(s)
         for info in ctx.junctions:
-            zone = sorted(
-                (
-                    s
-                    for s in observation.vehicles.values()
-                    if s.junction_id == info.junction_id and s.dist_to_junction_m is not None
-                ),
-                key=lambda s: s.vehicle_id,
-            )
+            zone = sorted(zones.get(info.junction_id, ()), key=lambda s: s.vehicle_id)
             if zone:
                 self._plan_junction(info.junction_id, zone, observation, fb_commands, commands)
+            else:
+                self._plans.pop(info.junction_id, None)
         for vid in sorted(self._closing):
             self._close(vid, observation, commands)
         for vid in sorted(self._speed_set - set(self._closing)):
@@ -327,15 +340,25 @@ class MpcController:
     def _plan_junction(
         self, jid: str, zone: list[VehicleState], obs: Observation, fb: list[Command], out: list[Command]
     ) -> None:
-        """Pair the vehicles in ``jid``'s coordination zone and command each planned member."""
-        vehicles, tables = self._pairing_vehicles(jid, zone, obs)
+        """Keep ``jid``'s plan if it holds, else pair its zone's vehicles and command each planned member."""
+        anchor = self._anchor(jid, obs)
+        previous = self._plans.get(jid)
+        if previous is not None and previous.holds(
+            self._plan_key(zone, anchor), zone, obs.time_s, self.replan_tol_m, self.replan_tol_mps
+        ):
+            self._counts["plans_kept"] += 1
+            self._follow_plan(previous, obs.time_s, out)
+            return
+        vehicles, tables = self._pairing_vehicles(jid, zone, obs, anchor)
         plan = self._solve_pairing(jid, vehicles, obs.time_s)
         if plan is None:
             self._counts["pairing_failures"] += 1
             for s in zone:
                 self._use_fallback(s.vehicle_id, jid, fb, out)
+            self._plans.pop(jid, None)
             return
         states = {s.vehicle_id: s for s in zone}
+        tracks: dict[str, Track | None] = {}
         for platoon in plan.platoons:
             for k, vid in enumerate(platoon.vehicle_ids):
                 if k == 0 and platoon.anchored:
@@ -343,19 +366,55 @@ class MpcController:
                 pred = platoon.vehicle_ids[k - 1] if k > 0 else None
                 duration = tables[vid].clip(platoon.arrival_s[k] - obs.time_s)
                 member = _Member(vid, pred, states[vid], tables[vid], duration, platoon.lag_s(k) > 0)
-                self._command_member(member, k == 0, jid, fb, out)
+                tracks[vid] = self._command_member(member, k == 0, jid, obs.time_s, previous, fb, out)
+        reusable = all(t is not None for t in tracks.values())
+        self._plans[jid] = JunctionPlan(
+            self._plan_key(zone, anchor),
+            obs.time_s,
+            {vid: t for vid, t in tracks.items() if t is not None},
+            reusable,
+        )
+
+    def _follow_plan(self, plan: JunctionPlan, now_s: float, out: list[Command]) -> None:
+        """Command every member of a plan that still holds as the plan says (no pairing, no QP)."""
+        ctx = self._context()
+        for vid, track in plan.tracks.items():
+            if track.kind == "chase":
+                out.append(SetSpeed(vid, ctx.v_cap_mps))
+            elif track.kind == "profile" and track.arrival_s - now_s >= self.hold_s:
+                speed = track.speed_command_mps(now_s, ctx.control_period_s)
+                out.append(SetSpeed(vid, float(min(max(speed, 0.0), ctx.v_cap_mps))))
+            else:
+                continue
+            self._speed_set.add(vid)
+
+    def _anchor(self, jid: str, obs: Observation) -> tuple[_Passed, int] | None:
+        """The last vehicle past ``jid`` while it can still be joined, and the members ahead of it."""
+        last = self._passed.get(jid)
+        if last is None or obs.time_s - last.time_s > self.anchor_window_s:
+            return None
+        return last, _members_ahead(last.vehicle_id, obs, self.max_platoon_size)
+
+    def _plan_key(self, zone: list[VehicleState], anchor: tuple[_Passed, int] | None) -> PlanKey:
+        return PlanKey(
+            tuple(s.vehicle_id for s in zone),
+            (anchor[0].vehicle_id, anchor[0].time_s, anchor[1]) if anchor is not None else None,
+            tuple(self._joined.get(s.vehicle_id) for s in zone),
+        )
 
     def _pairing_vehicles(
-        self, jid: str, zone: list[VehicleState], obs: Observation
+        self, jid: str, zone: list[VehicleState], obs: Observation, anchor: tuple[_Passed, int] | None
     ) -> tuple[list[PairingVehicle], dict[str, ArrivalTable]]:
         """The pairing's vehicles (the last one past the junction first, as anchor) and their tables."""
         ctx = self._context()
         now_s = obs.time_s
         vehicles, tables = [], {}
         d1_m = ctx.junction(jid).d1_m
-        for s in zone:
-            dist, speed = max(s.dist_to_junction_m, 0.0), min(max(s.speed_mps, 0.0), ctx.v_cap_mps)
-            table = envelope(*(arrival_table(dist, speed, m, self._fuel) for m in self._maneuvers))
+        dists = [max(s.dist_to_junction_m, 0.0) for s in zone]
+        speeds = [min(max(s.speed_mps, 0.0), ctx.v_cap_mps) for s in zone]
+        families = [tab.tables(dists, speeds) for tab in self._tabulators]
+        for i, s in enumerate(zone):
+            table = envelope(*(f[i] for f in families))
             tables[s.vehicle_id] = table
             vehicles.append(
                 PairingVehicle(
@@ -368,9 +427,8 @@ class MpcController:
                     ),
                 )
             )
-        last = self._passed.get(jid)
-        if last is not None and now_s - last.time_s <= self.anchor_window_s:
-            ahead = _members_ahead(last.vehicle_id, obs, self.max_platoon_size)
+        if anchor is not None:
+            last, ahead = anchor
             vehicles.insert(0, PairingVehicle(last.vehicle_id, None, last.route_edges, last.time_s, ahead))
         return vehicles, tables
 
@@ -389,16 +447,30 @@ class MpcController:
             return None
 
     def _command_member(
-        self, member: _Member, leads: bool, jid: str, fb: list[Command], out: list[Command]
-    ) -> None:
-        """Release, chase, hold or re-plan one planned member (``leads``: first of its platoon)."""
+        self,
+        member: _Member,
+        leads: bool,
+        jid: str,
+        now_s: float,
+        previous: JunctionPlan | None,
+        fb: list[Command],
+        out: list[Command],
+    ) -> Track | None:
+        """Release, chase, hold or re-plan one planned member (``leads``: first of its platoon).
+
+        A member that keeps its slot of the ``previous`` plan and still follows its profile keeps
+        the profile (no QP). Returns what the member is expected to do from now (``None``: handed
+        to the fallback rule).
+        """
         ctx = self._context()
         vid, pred, state = member.vehicle_id, member.predecessor_id, member.state
+        dist_m = max(state.dist_to_junction_m, 0.0)
+        arrival_s = now_s + member.duration_s
         at_v0 = abs(state.speed_mps - ctx.v0_mps) < 0.1
         if leads and at_v0 and abs(member.duration_s - member.table.baseline_duration_s) < 0.5:
             self._release(vid, out)  # leading at V0 and on time: no control
             self._set_membership(vid, None, jid, out)
-            return
+            return Track("cruise", now_s, dist_m, state.speed_mps, arrival_s, None)
         # A member that cannot reach its slot chases and closes after the junction; once chasing it
         # keeps chasing behind the same predecessor (re-planning a chaser from V̂f would flip between
         # a chase and a slot it only just reaches).
@@ -409,28 +481,48 @@ class MpcController:
             out.append(SetSpeed(vid, ctx.v_cap_mps))
             self._speed_set.add(vid)
             self._set_membership(vid, pred, jid, out)
-            return
+            speed = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
+            return Track(
+                "chase",
+                now_s,
+                dist_m,
+                speed,
+                arrival_s,
+                pred,
+                target_mps=ctx.v_cap_mps,
+                accel_mps2=ctx.accel_mps2,
+            )
         self._chasing.discard(vid)
         if member.duration_s < self.hold_s and vid in self._speed_set:
-            return  # the last seconds before the junction: hold the command in force
+            return Track("hold", now_s, dist_m, state.speed_mps, arrival_s, pred)  # hold the command in force
+        tol = (self._settings[jid].step_s, self.replan_tol_m, self.replan_tol_mps)
+        same = previous.kept_track(state, pred, arrival_s, now_s, tol) if previous is not None else None
+        if same is not None:
+            self._counts["profiles_kept"] += 1
+            speed = min(max(same.speed_command_mps(now_s, ctx.control_period_s), 0.0), ctx.v_cap_mps)
+            out.append(SetSpeed(vid, float(speed)))
+            self._speed_set.add(vid)
+            self._set_membership(vid, pred, jid, out)
+            return same
         self._counts["solves"] += 1
         speed_now = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
-        profile = self._qp.solve(
-            max(state.dist_to_junction_m, 0.0), member.duration_s, speed_now, ctx.v0_mps, vid
-        )
+        profile = self._qp.solve(dist_m, member.duration_s, speed_now, ctx.v0_mps, vid)
         self._qp_s.append(profile.solve_time_s)
         if not profile.ok:
             self._counts["failures"] += 1
             self._use_fallback(vid, jid, fb, out)
-            return
+            return None
         speed = min(max(profile.speed_at(ctx.control_period_s), 0.0), ctx.v_cap_mps)
         out.append(SetSpeed(vid, float(speed)))
         self._speed_set.add(vid)
         self._set_membership(vid, pred, jid, out)
+        return Track("profile", now_s, dist_m, speed_now, arrival_s, pred, profile)
 
     def _use_fallback(self, vid: str, jid: str, fb: list[Command], out: list[Command]) -> None:
         self._counts["fallbacks"] += 1
-        mine = [c for c in fb if isinstance(c, SetSpeed | ReleaseSpeed) and c.vehicle_id == vid]
+        steered = self._fallback.steer(vid, self._observation)
+        self._note_fallback_links(steered)
+        mine = [c for c in fb + steered if isinstance(c, SetSpeed | ReleaseSpeed) and c.vehicle_id == vid]
         if mine:
             out.extend(mine)
             if isinstance(mine[-1], SetSpeed):
@@ -440,6 +532,13 @@ class MpcController:
         else:
             self._release(vid, out)
         self._set_membership(vid, self._fb_join.get(vid), jid, out)
+
+    def _note_fallback_links(self, commands: list[Command]) -> None:
+        for cmd in commands:
+            if isinstance(cmd, JoinPlatoon):
+                self._fb_join[cmd.vehicle_id] = cmd.leader_id
+            elif isinstance(cmd, LeavePlatoon):
+                self._fb_join[cmd.vehicle_id] = None
 
     def _release(self, vid: str, out: list[Command]) -> None:
         if vid in self._speed_set:

@@ -294,48 +294,52 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
     ``best[j][t]``: least cost of placing vehicles 0..j-1 with vehicle j-1 passing at grid time t.
     A block j..j+m-1 with leader at t puts member k at t + k·gap_steps; it may follow a placement
     of 0..j-1 whose last passage is at or before t (prefix minimum of ``best[j]``).
+
+    The blocks are grown one vehicle at a time: when vehicle i is placed, row k of ``avail`` and
+    ``block`` holds, for the block led by vehicle i-k with i as its last member, the prefix cost
+    before the leader and the block's cost so far, both by i's passage time; so every block ending
+    at i is priced by a few whole-array operations. Ties go to the block with the earliest leader,
+    as in a scan over leaders in order.
     """
     n, g = grid.single.shape
     gs = grid.gap_steps
+    rows_k = max(min(max_platoon_size, n), 1)
     best = np.full((n + 1, g), np.inf)
     size_at = np.zeros((n + 1, g), dtype=int)
     lead_at = np.zeros((n + 1, g), dtype=int)
     prefix_arg = np.zeros((n + 1, g), dtype=int)
-    for j in range(n):
-        if j == 0:
+    cols = np.arange(g)
+    avail_k = np.full((rows_k, g), np.inf)
+    block_k = np.full((rows_k, g), np.inf)
+    room = np.zeros(rows_k, dtype=int)  # largest block its leader may head (members ahead counted)
+    ks = np.arange(rows_k)
+    for i in range(n):
+        if i == 0:
             avail = np.zeros(g)
         else:
-            running = np.minimum.accumulate(best[j])
-            avail = running
-            idx = np.where(best[j] == running, np.arange(g), 0)
-            prefix_arg[j] = np.maximum.accumulate(idx)
-        if not np.isfinite(avail).any():
-            continue
-        block = np.zeros(g)
-        for m in range(1, max_platoon_size - int(grid.ahead[j]) + 1):
-            i = j + m - 1
-            if i >= n:
-                break
-            shift = (m - 1) * gs
-            if shift >= g:
-                break
-            if m == 1:
-                block = grid.single[j].copy()
-                lead_block = grid.lead[j].copy()
-            else:
-                add = np.full(g, np.inf)
-                add[: g - shift] = grid.member[i, shift:]
-                lead_block = lead_block + add + grid.follow[i]
-                block = lead_block
-            total = avail + block
-            cand = total[: g - shift]
-            target = best[j + m, shift:]
-            better = cand < target
-            if better.any():
-                pos = np.flatnonzero(better)
-                best[j + m, pos + shift] = cand[pos]
-                size_at[j + m, pos + shift] = m
-                lead_at[j + m, pos + shift] = pos
+            avail = np.minimum.accumulate(best[i])
+            idx = np.where(best[i] == avail, cols, 0)
+            prefix_arg[i] = np.maximum.accumulate(idx)
+        # every block grows by vehicle i, gs grid steps behind its previous last member
+        if rows_k > 1:
+            avail_k[1:] = _shifted(avail_k[:-1], gs)
+            block_k[1:] = _shifted(block_k[:-1], gs) + grid.member[i] + grid.follow[i]
+            room[1:] = room[:-1]
+        avail_k[0], block_k[0] = avail, grid.lead[i]
+        room[0] = max_platoon_size - int(grid.ahead[i])
+        # candidates for best[i + 1]: blocks of k + 1 >= 2 vehicles (earliest leader first), then i alone
+        cand = np.empty((rows_k, g))
+        cand[: rows_k - 1] = (avail_k[1:] + block_k[1:])[::-1]
+        cand[rows_k - 1] = avail + grid.single[i]
+        allowed = np.concatenate([(ks[1:] + 1 <= room[1:])[::-1], [room[0] >= 1]])
+        cand[~allowed] = np.inf
+        pick = np.argmin(cand, axis=0)
+        value = cand[pick, cols]
+        found = np.isfinite(value)
+        k = np.where(pick == rows_k - 1, 0, rows_k - 1 - pick)
+        best[i + 1] = value
+        size_at[i + 1] = np.where(found, k + 1, 0)
+        lead_at[i + 1] = np.where(found, cols - k * gs, 0)
     if not np.isfinite(best[n]).any():
         raise InfeasiblePairing(f"no FIFO-feasible plan for {n} vehicles")
     blocks: list[tuple[int, int, int]] = []
@@ -347,6 +351,15 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
         if j > 0:
             t = int(prefix_arg[j, lead_t])
     return blocks[::-1]
+
+
+def _shifted(rows: np.ndarray, steps: int) -> np.ndarray:
+    """``rows`` moved ``steps`` grid steps later (+inf where nothing moves in)."""
+    if steps == 0:
+        return rows
+    out = np.full(rows.shape, np.inf)
+    out[:, steps:] = rows[:, :-steps]
+    return out
 
 
 def solve_pairing(

@@ -152,6 +152,16 @@ class ThresholdController:
         return self._ctx().junction(junction_id).threshold_s
 
     def decide(self, observation: Observation) -> Sequence[Command]:
+        commands = self.observe(observation)
+        for vehicle_id in sorted(self._plans):
+            self._steer(self._plans[vehicle_id], observation, commands)
+        return commands
+
+    def observe(self, observation: Observation) -> list[Command]:
+        """The events of ``observation`` (exits, passages, detections): the commands they give.
+
+        :meth:`decide` is :meth:`observe` followed by :meth:`steer` of every coordinated follower.
+        """
         self._ctx()
         commands: list[Command] = []
         self._forget_exited(observation.exited, commands)
@@ -161,8 +171,14 @@ class ThresholdController:
                 plan.after_junction = True
         for event in sorted(observation.detections, key=lambda e: (e.time_s, e.junction_id, e.vehicle_id)):
             self._on_detection(event, commands)
-        for vehicle_id in sorted(self._plans):
-            self._steer(self._plans[vehicle_id], observation, commands)
+        return commands
+
+    def steer(self, vehicle_id: str, observation: Observation) -> list[Command]:
+        """The speed command of one coordinated follower this period (none if it is not one)."""
+        commands: list[Command] = []
+        plan = self._plans.get(vehicle_id)
+        if plan is not None:
+            self._steer(plan, observation, commands)
         return commands
 
     @property

@@ -234,8 +234,9 @@ def test_a_commanded_vehicle_leaving_the_zone_without_passing_the_junction_is_re
 def _split_run(split: bool) -> str | None:
     # a and b form a platoon of the largest size (2); c comes 23 s behind b. If the executor splits
     # b from a once they passed, b leads a platoon of one and c may join it late; otherwise it may
-    # not. Returns c's predecessor at the end.
-    ctrl = MpcController(max_platoon_size=2, platoon_gap_s=1.0)
+    # not. Returns c's predecessor at the end. Re-planned every period (replan_tol_m=0): kept plans
+    # would hold on to the pairing made at c's detection (c behind b, b alone), so b never joins a.
+    ctrl = MpcController(max_platoon_size=2, platoon_gap_s=1.0, replan_tol_m=0.0)
     ctrl.reset(context())
     plant = Plant([Truck("a", "main", 1.0), Truck("b", "ramp", 7.0), Truck("c", "main", 30.0)])
     b, c = plant.trucks[1:]

@@ -1,0 +1,181 @@
+"""Arrival tables in microseconds: :func:`~platoonopt.controllers.maneuver.arrival_table` with the
+fuel integrals that do not depend on the vehicle's state computed once.
+
+Every phase of an arrival maneuver is a ramp at one of two accelerations (``accel_mps2`` up,
+``-decel_mps2`` down) or a cruise at a grid speed. The fuel of a ramp from v1 to v2 at acceleration a
+is ∫ rate(v, a)/a dv over [v1, v2] = G_a(v2) − G_a(v1), with G_a an antiderivative in speed. So
+:class:`ArrivalTabulator` tabulates G_a at the cruise-speed grid (once, at construction) and the
+cruise rate there, and a table for a measured (distance, speed) needs G_a only at the start speed: one
+call of the fuel model on a few dozen points instead of three calls on thousands.
+
+The integral over each grid interval uses the same 8-point Gauss-Legendre rule in speed that
+``arrival_table`` applies to a whole ramp (the two are the same formula: v = v1 + a·t maps the time
+nodes onto the speed nodes), so both are exact for the fuel polynomial and agree to rounding wherever
+neither SUMO's clamp at zero nor its coasting cut falls inside a ramp; where one does, the piecewise
+rule here is the finer quadrature. The fuel model is used only through ``rate_mg_s(v, a)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits
+from platoonopt.errors import check_range
+
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+
+
+class ArrivalTabulator:
+    """Arrival tables of one :class:`ManeuverLimits` and fuel model, as ``arrival_table`` builds them.
+
+    ``table(dist_m, speed_mps)`` returns the same :class:`ArrivalTable` as
+    ``arrival_table(dist_m, speed_mps, limits, fuel_model, n_speeds)``: the same cruise speeds,
+    durations and baseline, fuel equal to within the quadrature's rounding (see the module docstring).
+    """
+
+    def __init__(self, limits: ManeuverLimits, fuel_model: object, n_speeds: int = 241) -> None:
+        self.limits, self.fuel_model = limits, fuel_model
+        self._accels = np.array([limits.accel_mps2, -limits.decel_mps2])
+        knots = np.linspace(
+            limits.v_min_mps, limits.v_cap_mps, int(check_range("n_speeds", n_speeds, 2, None))
+        )
+        self._knots = knots
+        # G_a at the knots: cumulative integrals from v_min, one row per acceleration
+        seg = self._integral_g(knots[None, :-1], knots[None, 1:], self._accels[:, None])
+        self._g_knots = np.concatenate([np.zeros((2, 1)), np.cumsum(seg, axis=1)], axis=1)
+        ve = limits.v_end_mps
+        self._speeds = np.unique(np.concatenate([knots, [ve]]))
+        self._g_speeds = self._g_at(self._speeds)
+        self._g_end = self._g_at(np.array([ve]))[:, 0]
+        self._cruise_rate = np.asarray(fuel_model.rate_mg_s(self._speeds, np.zeros_like(self._speeds)), float)  # type: ignore[attr-defined]
+        self._base = int(np.flatnonzero(self._speeds == ve)[0])
+
+    def _integral_g(self, v_from: np.ndarray, v_to: np.ndarray, accel: np.ndarray) -> np.ndarray:
+        """∫ rate(v, a)/a dv over [v_from, v_to] in g (broadcast), by 8-point Gauss-Legendre."""
+        v_from, v_to, accel = np.broadcast_arrays(v_from, v_to, accel)
+        half = 0.5 * (v_to - v_from)
+        v = v_from[..., None] + half[..., None] * (_GL_NODES + 1.0)
+        rate = self.fuel_model.rate_mg_s(np.maximum(v, 0.0), np.broadcast_to(accel[..., None], v.shape))  # type: ignore[attr-defined]
+        return half / accel * np.sum(_GL_WEIGHTS * rate, axis=-1) / 1000.0
+
+    def _nearest_knot(self, v_mps: np.ndarray) -> np.ndarray:
+        knots = self._knots
+        return np.clip(np.rint((v_mps - knots[0]) / (knots[1] - knots[0])).astype(int), 0, len(knots) - 1)
+
+    def _g_at(self, v_mps: np.ndarray) -> np.ndarray:
+        """G_a at speeds ``v_mps`` (any, also outside the grid): shape (2, len), rows accel and decel."""
+        k = self._nearest_knot(v_mps)
+        rest = self._integral_g(self._knots[None, k], v_mps[None, :], self._accels[:, None])
+        return self._g_knots[:, k] + rest
+
+    def _start_values(self, vs: np.ndarray, vs_c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """G_a(vs), G_a(vs_c) (each (2, n)) and the cruise rate at vs_c, with one call of the fuel model."""
+        points = np.concatenate([vs, vs_c])
+        k = self._nearest_knot(points)
+        v_from = np.broadcast_to(self._knots[k], (2, len(points)))
+        accel = np.broadcast_to(self._accels[:, None], v_from.shape)
+        half = 0.5 * (points - v_from)
+        v = v_from[..., None] + half[..., None] * (_GL_NODES + 1.0)
+        a = np.broadcast_to(accel[..., None], v.shape)
+        flat_v = np.concatenate([np.maximum(v, 0.0).ravel(), vs_c])
+        flat_a = np.concatenate([a.ravel(), np.zeros(len(vs_c))])
+        rate = np.asarray(self.fuel_model.rate_mg_s(flat_v, flat_a), dtype=float)  # type: ignore[attr-defined]
+        n_gl = v.size
+        rest = half / accel * np.sum(_GL_WEIGHTS * rate[:n_gl].reshape(v.shape), axis=-1) / 1000.0
+        g = self._g_knots[:, k] + rest
+        return g[:, : len(vs)], g[:, len(vs) :], rate[n_gl:]
+
+    def table(self, dist_m: float, speed_mps: float) -> ArrivalTable:
+        """The arrival table of a vehicle ``dist_m`` before its junction at ``speed_mps``."""
+        return self.tables([dist_m], [speed_mps])[0]
+
+    def tables(self, dists_m: Sequence[float], speeds_mps: Sequence[float]) -> list[ArrivalTable]:
+        """The arrival tables of several vehicles, computed together (one call of the fuel model).
+
+        Row i works on the grid speeds plus its own start speed (clipped to the grid's range) in
+        increasing order, as ``arrival_table`` does; a start speed already on the grid is not repeated.
+        """
+        lim = self.limits
+        for d, v in zip(dists_m, speeds_mps, strict=True):
+            check_range("dist_m", d, 0, None)
+            check_range("speed_mps", v, 0, None)
+        dist = np.asarray(dists_m, dtype=float)
+        vs = np.asarray(speeds_mps, dtype=float)
+        n, m = len(vs), len(self._speeds)
+        if not n:
+            return []
+        vs_c = np.clip(vs, lim.v_min_mps, lim.v_cap_mps)
+        g_vs, g_vsc, rate_c = self._start_values(vs, vs_c)
+        # each row: the grid speeds and vs_c (last column), put in increasing order of speed
+        speeds = np.concatenate([np.broadcast_to(self._speeds, (n, m)), vs_c[:, None]], axis=1)
+        order = np.argsort(speeds, axis=1, kind="stable")
+        speeds = np.take_along_axis(speeds, order, axis=1)
+        extra = order == m
+        on_grid = np.isin(vs_c, self._speeds)
+        g_sp = [
+            np.take_along_axis(
+                np.concatenate([np.broadcast_to(self._g_speeds[r], (n, m)), g_vsc[r][:, None]], 1), order, 1
+            )
+            for r in (0, 1)
+        ]
+        cruise = np.take_along_axis(
+            np.concatenate([np.broadcast_to(self._cruise_rate, (n, m)), rate_c[:, None]], axis=1),
+            order,
+            axis=1,
+        )
+        ve, col = lim.v_end_mps, vs[:, None]
+        up1 = speeds >= col
+        a1 = np.where(up1, lim.accel_mps2, -lim.decel_mps2)
+        t1 = (speeds - col) / a1
+        s1 = 0.5 * (col + speeds) * t1
+        up3 = ve >= speeds
+        a3 = np.where(up3, lim.accel_mps2, -lim.decel_mps2)
+        t3 = (ve - speeds) / a3
+        s3 = 0.5 * (speeds + ve) * t3
+        s2 = dist[:, None] - s1 - s3
+        ok = (s2 >= -1e-9) & ~(extra & on_grid[:, None])
+        f1 = np.where(up1, g_sp[0] - g_vs[0][:, None], g_sp[1] - g_vs[1][:, None])
+        f3 = np.where(up3, self._g_end[0] - g_sp[0], self._g_end[1] - g_sp[1])
+        t2 = np.maximum(s2, 0.0) / speeds
+        duration = t1 + t2 + t3
+        fuel = f1 + f3 + t2 * cruise / 1000.0
+        # ve is on the grid, so each row's baseline is its grid column of ve
+        base = (speeds == ve) & ~extra
+        by_time = np.argsort(np.where(ok, duration, np.inf), axis=1, kind="stable")
+        counts = ok.sum(axis=1)
+        out = []
+        for i in range(n):
+            if counts[i] == 0:
+                out.append(self._single_option(float(dist[i]), float(vs[i])))
+                continue
+            k = by_time[i, : counts[i]]
+            j = int(np.flatnonzero(base[i])[0])
+            out.append(
+                ArrivalTable(
+                    duration_s=duration[i, k],
+                    fuel_g=fuel[i, k],
+                    cruise_speed_mps=speeds[i, k],
+                    baseline_duration_s=float(duration[i, j]),
+                    baseline_fuel_g=float(fuel[i, j]),
+                )
+            )
+        return out
+
+    def _single_option(self, dist_m: float, vs: float) -> ArrivalTable:
+        """Too close to change speed fully: ramp towards V0 for the remaining distance."""
+        lim = self.limits
+        up = lim.v_end_mps >= vs
+        accel = lim.accel_mps2 if up else -lim.decel_mps2
+        v_arrive = float(np.sqrt(max(vs * vs + 2.0 * accel * dist_m, 0.0)))
+        duration = (v_arrive - vs) / accel if v_arrive != vs else dist_m / max(vs, 1e-9)
+        g = self._g_at(np.array([vs, v_arrive]))[0 if up else 1]
+        fuel = float(g[1] - g[0])
+        return ArrivalTable(
+            duration_s=np.array([duration]),
+            fuel_g=np.array([fuel]),
+            cruise_speed_mps=np.array([v_arrive]),
+            baseline_duration_s=float(duration),
+            baseline_fuel_g=fuel,
+        )

@@ -1,0 +1,169 @@
+"""When a junction's plan still holds: the MPC re-plans on events and deviations, not every period.
+
+A junction's plan (its pairing and each member's command) is kept from one control period to the
+next while
+
+1. nothing the pairing reads has changed (:class:`PlanKey`): the same vehicles in the coordination
+   zone (a detection, a passage, an exit or an off-ramp changes them), the same anchor (the last
+   vehicle past the junction, while it can still be joined, and the members ahead of it), the same
+   platoon links as the executor keeps them, and no member handed to the fallback rule; and
+2. every vehicle is where the plan put it (:class:`Track`): its measured distance to the junction
+   and speed within a tolerance of the plan's prediction.
+
+Otherwise the junction is re-planned from the measured states, pairing and QPs, as it is every
+period with a zero tolerance. While a plan holds, each member gets its command from the plan: a QP
+member the speed of its stored profile one control period ahead, a late member V̂f, a released
+vehicle nothing.
+
+What a track predicts, by what its vehicle was told:
+
+- ``profile``: the QP profile (speed piecewise linear, position exact for its piecewise-constant
+  accelerations), held at its end speed past its end;
+- ``cruise``: released at V0 and on time, it keeps its speed;
+- ``chase``: it speeds up at ``accel_mps2`` to V̂f and holds it;
+- ``hold``: nothing (its last seconds before the junction, under the command in force; its passage
+  re-plans the junction).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from platoonopt.controllers.base import VehicleState
+from platoonopt.controllers.qp import SpeedProfile
+
+TrackKind = Literal["profile", "cruise", "chase", "hold"]
+
+
+@dataclass(frozen=True, eq=False)
+class Track:
+    """What the plan expects of one vehicle from ``start_s`` on (distance to the junction and speed).
+
+    ``dist_m``/``speed_mps``: the measured state the plan started from; ``arrival_s``: its planned
+    junction passage (absolute, s); ``predecessor_id``: the member it follows; ``profile``: the QP
+    profile (``profile`` kind); ``target_mps`` and ``accel_mps2``: the speed a chaser goes to and
+    how fast.
+    """
+
+    kind: TrackKind
+    start_s: float
+    dist_m: float
+    speed_mps: float
+    arrival_s: float
+    predecessor_id: str | None = None
+    profile: SpeedProfile | None = None
+    target_mps: float = 0.0
+    accel_mps2: float = 0.0
+
+    def predict(self, time_s: float) -> tuple[float, float] | None:
+        """(distance to the junction in m, speed in m/s) expected at ``time_s``; ``None``: not predicted."""
+        tau = max(time_s - self.start_s, 0.0)
+        if self.kind == "hold":
+            return None
+        if self.kind == "cruise":
+            return self.dist_m - self.speed_mps * tau, self.speed_mps
+        if self.kind == "chase":
+            gain = max(self.target_mps - self.speed_mps, 0.0)
+            ramp_s = gain / self.accel_mps2 if self.accel_mps2 > 0 else 0.0
+            t = min(tau, ramp_s)
+            moved = (
+                self.speed_mps * t
+                + 0.5 * self.accel_mps2 * t * t
+                + max(self.target_mps, self.speed_mps) * (tau - t)
+            )
+            speed = (
+                self.speed_mps + self.accel_mps2 * t if tau < ramp_s else max(self.target_mps, self.speed_mps)
+            )
+            return self.dist_m - moved, speed
+        moved, speed = profile_state(self.profile, tau)
+        return self.dist_m - moved, speed
+
+    def within(self, state: VehicleState, time_s: float, tol_m: float, tol_mps: float) -> bool:
+        """Whether ``state`` lies within ``tol_m`` and ``tol_mps`` of the prediction (True if none)."""
+        expected = self.predict(time_s)
+        if expected is None or state.dist_to_junction_m is None:
+            return True
+        return (
+            abs(state.dist_to_junction_m - expected[0]) <= tol_m
+            and abs(state.speed_mps - expected[1]) <= tol_mps
+        )
+
+    def speed_command_mps(self, time_s: float, period_s: float) -> float:
+        """The profile's speed one control period after ``time_s`` (``profile`` kind)."""
+        return profile_state(self.profile, time_s - self.start_s + period_s)[1]
+
+
+def profile_state(profile: SpeedProfile | None, tau_s: float) -> tuple[float, float]:
+    """(distance travelled in m, speed in m/s) ``tau_s`` into a profile; past its end, at its end speed."""
+    if profile is None:
+        raise ValueError("a profile track needs its profile")
+    t, p, v, a = profile.time_s, profile.position_m, profile.speed_mps, profile.accel_mps2
+    if tau_s >= t[-1]:
+        return float(p[-1] + v[-1] * (tau_s - t[-1])), float(v[-1])
+    k = int(np.clip(np.searchsorted(t, tau_s, side="right") - 1, 0, len(a) - 1))
+    dt = tau_s - t[k]
+    return float(p[k] + v[k] * dt + 0.5 * a[k] * dt * dt), float(v[k] + a[k] * dt)
+
+
+@dataclass(frozen=True)
+class PlanKey:
+    """What the pairing of one junction reads besides the vehicles' motion.
+
+    ``vehicle_ids``: the zone's vehicles (sorted); ``anchor``: (id, passage time in s, members ahead)
+    of the anchor, or ``None``; ``links``: the predecessor each zone vehicle is linked to.
+    """
+
+    vehicle_ids: tuple[str, ...]
+    anchor: tuple[str, float, int] | None
+    links: tuple[str | None, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class JunctionPlan:
+    """A junction's plan: its key, when it was made and each zone vehicle's track (in command order).
+
+    ``reusable`` is False when some member was handed to the fallback rule (whose commands follow
+    the observations of every period).
+    """
+
+    key: PlanKey
+    time_s: float
+    tracks: Mapping[str, Track]
+    reusable: bool = True
+
+    def holds(
+        self, key: PlanKey, states: Sequence[VehicleState], time_s: float, tol_m: float, tol_mps: float
+    ) -> bool:
+        """Whether the plan still holds at ``time_s`` for a zone with ``key`` and ``states``."""
+        if not self.reusable or key != self.key or tol_m <= 0 or tol_mps <= 0:
+            return False
+        tracks = self.tracks
+        return all(
+            s.vehicle_id not in tracks or tracks[s.vehicle_id].within(s, time_s, tol_m, tol_mps)
+            for s in states
+        )
+
+    def kept_track(
+        self,
+        state: VehicleState,
+        predecessor_id: str | None,
+        arrival_s: float,
+        time_s: float,
+        tol: tuple[float, float, float],
+    ) -> Track | None:
+        """The member's ``profile`` track if a new pairing gives it the same slot and it still follows it.
+
+        Same slot: the same predecessor and a planned passage within ``tol[0]`` s of the track's;
+        ``tol[1]``, ``tol[2]``: the distance (m) and speed (m/s) tolerances. ``None``: solve anew.
+        """
+        track = self.tracks.get(state.vehicle_id)
+        tol_s, tol_m, tol_mps = tol
+        if track is None or track.kind != "profile" or tol_m <= 0 or tol_mps <= 0:
+            return None
+        if track.predecessor_id != predecessor_id or abs(track.arrival_s - arrival_s) > tol_s:
+            return None
+        return track if track.within(state, time_s, tol_m, tol_mps) else None
