@@ -70,22 +70,21 @@ class ArrivalTabulator:
         rest = self._integral_g(self._knots[None, k], v_mps[None, :], self._accels[:, None])
         return self._g_knots[:, k] + rest
 
-    def _start_values(self, vs: np.ndarray, vs_c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """G_a(vs), G_a(vs_c) (each (2, n)) and the cruise rate at vs_c, with one call of the fuel model."""
-        points = np.concatenate([vs, vs_c])
+    def _g_and_cruise(self, points: np.ndarray, cruise_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """G_a at ``points`` ((2, n): accel, decel) and the cruise rate at ``cruise_points``, in one
+        call of the fuel model."""
         k = self._nearest_knot(points)
         v_from = np.broadcast_to(self._knots[k], (2, len(points)))
         accel = np.broadcast_to(self._accels[:, None], v_from.shape)
         half = 0.5 * (points - v_from)
         v = v_from[..., None] + half[..., None] * (_GL_NODES + 1.0)
         a = np.broadcast_to(accel[..., None], v.shape)
-        flat_v = np.concatenate([np.maximum(v, 0.0).ravel(), vs_c])
-        flat_a = np.concatenate([a.ravel(), np.zeros(len(vs_c))])
+        flat_v = np.concatenate([np.maximum(v, 0.0).ravel(), cruise_points])
+        flat_a = np.concatenate([a.ravel(), np.zeros(len(cruise_points))])
         rate = np.asarray(self.fuel_model.rate_mg_s(flat_v, flat_a), dtype=float)  # type: ignore[attr-defined]
         n_gl = v.size
         rest = half / accel * np.sum(_GL_WEIGHTS * rate[:n_gl].reshape(v.shape), axis=-1) / 1000.0
-        g = self._g_knots[:, k] + rest
-        return g[:, : len(vs)], g[:, len(vs) :], rate[n_gl:]
+        return self._g_knots[:, k] + rest, rate[n_gl:]
 
     def table(self, dist_m: float, speed_mps: float) -> ArrivalTable:
         """The arrival table of a vehicle ``dist_m`` before its junction at ``speed_mps``."""
@@ -94,84 +93,99 @@ class ArrivalTabulator:
     def tables(self, dists_m: Sequence[float], speeds_mps: Sequence[float]) -> list[ArrivalTable]:
         """The arrival tables of several vehicles, computed together (one call of the fuel model).
 
-        Row i works on the grid speeds plus its own start speed (clipped to the grid's range) in
-        increasing order, as ``arrival_table`` does; a start speed already on the grid is not repeated.
+        Row i holds the grid speeds and its own start speed (clipped to the grid's range, dropped
+        if already on the grid); sorting by duration with ties in increasing speed gives the order
+        ``arrival_table`` has (its speeds are sorted and unique, then stably sorted by duration).
         """
         lim = self.limits
-        for d, v in zip(dists_m, speeds_mps, strict=True):
-            check_range("dist_m", d, 0, None)
-            check_range("speed_mps", v, 0, None)
         dist = np.asarray(dists_m, dtype=float)
         vs = np.asarray(speeds_mps, dtype=float)
+        if dist.shape != vs.shape or dist.ndim != 1:
+            raise ValueError("dists_m and speeds_mps must be sequences of the same length")
+        for name, values in (("dist_m", dist), ("speed_mps", vs)):
+            if not np.all(values >= 0):  # also catches NaN
+                check_range(name, float(values[~(values >= 0)][0]), 0, None)
         n, m = len(vs), len(self._speeds)
         if not n:
             return []
         vs_c = np.clip(vs, lim.v_min_mps, lim.v_cap_mps)
-        g_vs, g_vsc, rate_c = self._start_values(vs, vs_c)
-        # each row: the grid speeds and vs_c (last column), put in increasing order of speed
-        speeds = np.concatenate([np.broadcast_to(self._speeds, (n, m)), vs_c[:, None]], axis=1)
-        order = np.argsort(speeds, axis=1, kind="stable")
-        speeds = np.take_along_axis(speeds, order, axis=1)
-        extra = order == m
-        on_grid = np.isin(vs_c, self._speeds)
-        g_sp = [
-            np.take_along_axis(
-                np.concatenate([np.broadcast_to(self._g_speeds[r], (n, m)), g_vsc[r][:, None]], 1), order, 1
-            )
-            for r in (0, 1)
-        ]
-        cruise = np.take_along_axis(
-            np.concatenate([np.broadcast_to(self._cruise_rate, (n, m)), rate_c[:, None]], axis=1),
-            order,
-            axis=1,
-        )
+        # each row: the grid speeds with vs_c inserted in order (a duplicate of a grid speed is dropped)
+        at = np.searchsorted(self._speeds, vs_c)
+        dup = self._speeds[np.minimum(at, m - 1)] == vs_c
+        j = np.arange(m + 1)[None, :]
+        pos = at[:, None]
+        take = np.where(j < pos, j, np.where(j == pos, m, j - 1))
+        extra = take == m
+
+        def row_values(grid_values: np.ndarray, own: np.ndarray) -> np.ndarray:
+            values = np.empty((n, m + 1))
+            values[:, :m], values[:, m] = grid_values, own
+            return np.take_along_axis(values, take, axis=1)
+
+        speeds = row_values(self._speeds, vs_c)
         ve, col = lim.v_end_mps, vs[:, None]
         up1 = speeds >= col
-        a1 = np.where(up1, lim.accel_mps2, -lim.decel_mps2)
-        t1 = (speeds - col) / a1
+        t1 = (speeds - col) / np.where(up1, lim.accel_mps2, -lim.decel_mps2)
         s1 = 0.5 * (col + speeds) * t1
         up3 = ve >= speeds
-        a3 = np.where(up3, lim.accel_mps2, -lim.decel_mps2)
-        t3 = (ve - speeds) / a3
+        t3 = (ve - speeds) / np.where(up3, lim.accel_mps2, -lim.decel_mps2)
         s3 = 0.5 * (speeds + ve) * t3
         s2 = dist[:, None] - s1 - s3
-        ok = (s2 >= -1e-9) & ~(extra & on_grid[:, None])
-        f1 = np.where(up1, g_sp[0] - g_vs[0][:, None], g_sp[1] - g_vs[1][:, None])
-        f3 = np.where(up3, self._g_end[0] - g_sp[0], self._g_end[1] - g_sp[1])
+        ok = s2 >= -1e-9
+        ok &= ~(extra & dup[:, None])
+        counts = ok.sum(axis=1)
+        # too close to change speed fully (no row option fits): ramp towards V0 for the distance left
+        close = np.flatnonzero(counts == 0)
+        up_c = ve >= vs[close]
+        accel_c = np.where(up_c, lim.accel_mps2, -lim.decel_mps2)
+        v_arrive = np.sqrt(np.maximum(vs[close] ** 2 + 2.0 * accel_c * dist[close], 0.0))
+        g, rate_c = self._g_and_cruise(np.concatenate([vs, vs_c, v_arrive]), vs_c)
+        g_vs, g_vsc, g_arrive = g[:, :n], g[:, n : 2 * n], g[:, 2 * n :]
+        g_up = row_values(self._g_speeds[0], g_vsc[0])
+        g_down = row_values(self._g_speeds[1], g_vsc[1])
+        cruise = row_values(self._cruise_rate, rate_c)
+        f1 = np.where(up1, g_up - g_vs[0][:, None], g_down - g_vs[1][:, None])
+        f3 = np.where(up3, self._g_end[0] - g_up, self._g_end[1] - g_down)
         t2 = np.maximum(s2, 0.0) / speeds
         duration = t1 + t2 + t3
         fuel = f1 + f3 + t2 * cruise / 1000.0
-        # ve is on the grid, so each row's baseline is its grid column of ve
-        base = (speeds == ve) & ~extra
-        by_time = np.argsort(np.where(ok, duration, np.inf), axis=1, kind="stable")
-        counts = ok.sum(axis=1)
-        out = []
-        for i in range(n):
-            if counts[i] == 0:
-                out.append(self._single_option(float(dist[i]), float(vs[i])))
-                continue
-            k = by_time[i, : counts[i]]
-            j = int(np.flatnonzero(base[i])[0])
-            out.append(
-                ArrivalTable(
-                    duration_s=duration[i, k],
-                    fuel_g=fuel[i, k],
-                    cruise_speed_mps=speeds[i, k],
-                    baseline_duration_s=float(duration[i, j]),
-                    baseline_fuel_g=float(fuel[i, j]),
-                )
+        order = np.argsort(np.where(ok, duration, np.inf), axis=1, kind="stable")
+        d_sorted = np.take_along_axis(duration, order, axis=1)
+        f_sorted = np.take_along_axis(fuel, order, axis=1)
+        v_sorted = np.take_along_axis(speeds, order, axis=1)
+        # ve is on the grid: each row's baseline is that grid column (moved by vs_c if inserted before it)
+        base = self._base + (at <= self._base)
+        out: list[ArrivalTable | None] = [
+            ArrivalTable(
+                duration_s=d_sorted[i, : counts[i]],
+                fuel_g=f_sorted[i, : counts[i]],
+                cruise_speed_mps=v_sorted[i, : counts[i]],
+                baseline_duration_s=float(duration[i, base[i]]),
+                baseline_fuel_g=float(fuel[i, base[i]]),
             )
-        return out
+            if counts[i]
+            else None
+            for i in range(n)
+        ]
+        for c, i in enumerate(close):
+            out[i] = self._single_option(
+                float(dist[i]),
+                float(vs[i]),
+                float(accel_c[c]),
+                float(v_arrive[c]),
+                g_vs[:, i],
+                g_arrive[:, c],
+            )
+        return out  # type: ignore[return-value]
 
-    def _single_option(self, dist_m: float, vs: float) -> ArrivalTable:
-        """Too close to change speed fully: ramp towards V0 for the remaining distance."""
-        lim = self.limits
-        up = lim.v_end_mps >= vs
-        accel = lim.accel_mps2 if up else -lim.decel_mps2
-        v_arrive = float(np.sqrt(max(vs * vs + 2.0 * accel * dist_m, 0.0)))
+    @staticmethod
+    def _single_option(
+        dist_m: float, vs: float, accel: float, v_arrive: float, g_start: np.ndarray, g_arrive: np.ndarray
+    ) -> ArrivalTable:
+        """The one maneuver of a vehicle too close to change speed fully (``arrival_table``'s)."""
         duration = (v_arrive - vs) / accel if v_arrive != vs else dist_m / max(vs, 1e-9)
-        g = self._g_at(np.array([vs, v_arrive]))[0 if up else 1]
-        fuel = float(g[1] - g[0])
+        row = 0 if accel > 0 else 1
+        fuel = float(g_arrive[row] - g_start[row])
         return ArrivalTable(
             duration_s=np.array([duration]),
             fuel_g=np.array([fuel]),

@@ -342,13 +342,14 @@ class MpcController:
     ) -> None:
         """Keep ``jid``'s plan if it holds, else pair its zone's vehicles and command each planned member."""
         anchor = self._anchor(jid, obs)
-        previous = self._plans.get(jid)
-        if previous is not None and previous.holds(
-            self._plan_key(zone, anchor), zone, obs.time_s, self.replan_tol_m, self.replan_tol_mps
-        ):
+        key = self._plan_key(zone, anchor)
+        previous = self._kept_plan(jid, key, zone, obs)
+        if previous is not None:
             self._counts["plans_kept"] += 1
+            self._plans[jid] = previous
             self._follow_plan(previous, obs.time_s, out)
             return
+        previous = self._plans.get(jid)
         vehicles, tables = self._pairing_vehicles(jid, zone, obs, anchor)
         plan = self._solve_pairing(jid, vehicles, obs.time_s)
         if plan is None:
@@ -374,6 +375,46 @@ class MpcController:
             {vid: t for vid, t in tracks.items() if t is not None},
             reusable,
         )
+
+    def _kept_plan(
+        self, jid: str, key: PlanKey, zone: list[VehicleState], obs: Observation
+    ) -> JunctionPlan | None:
+        """``jid``'s previous plan if it still holds (vehicles that passed on time dropped from it,
+        members off their profiles re-solved to the same slot); ``None``: re-plan the junction."""
+        previous = self._plans.get(jid)
+        if previous is None:
+            return None
+        ctx = self._context()
+        passed = {p.vehicle_id: p.time_s for p in obs.passages if p.junction_id == jid}
+        tol_s = max(self.replan_tol_m / ctx.v0_mps, self._settings[jid].step_s)
+        plan = previous.after_passages(passed, key.anchor, tol_s)
+        if plan is None or not plan.matches(key, self.replan_tol_m, self.replan_tol_mps):
+            return None
+        resolved: dict[str, Track] = {}
+        for state in plan.off_track(zone, obs.time_s, self.replan_tol_m, self.replan_tol_mps):
+            track = plan.tracks[state.vehicle_id]
+            dist_m = max(state.dist_to_junction_m or 0.0, 0.0)
+            speed = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
+            if track.kind == "chase":  # it goes on chasing: predicted anew from where it is
+                resolved[state.vehicle_id] = dataclasses.replace(
+                    track, start_s=obs.time_s, dist_m=dist_m, speed_mps=speed
+                )
+                continue
+            if track.kind != "profile":
+                return None  # a released vehicle off its course: re-pair
+            if track.arrival_s - obs.time_s < self.hold_s:
+                continue  # its last seconds: the command in force holds, as in a re-plan
+            self._counts["solves"] += 1
+            profile = self._qp.solve(
+                dist_m, track.arrival_s - obs.time_s, speed, ctx.v0_mps, state.vehicle_id
+            )
+            self._qp_s.append(profile.solve_time_s)
+            if not profile.ok:
+                return None
+            resolved[state.vehicle_id] = Track(
+                "profile", obs.time_s, dist_m, speed, track.arrival_s, track.predecessor_id, profile
+            )
+        return plan.with_tracks(resolved) if resolved else plan
 
     def _follow_plan(self, plan: JunctionPlan, now_s: float, out: list[Command]) -> None:
         """Command every member of a plan that still holds as the plan says (no pairing, no QP)."""

@@ -92,6 +92,19 @@ class Track:
             and abs(state.speed_mps - expected[1]) <= tol_mps
         )
 
+    def passage_s(self) -> float:
+        """When the vehicle is expected at the junction (absolute, s): a chaser when it gets there at
+        its speed, any other vehicle at its planned passage."""
+        if self.kind != "chase":
+            return self.arrival_s
+        top = max(self.target_mps, self.speed_mps)
+        ramp_s = (top - self.speed_mps) / self.accel_mps2 if self.accel_mps2 > 0 else 0.0
+        ramp_m = 0.5 * (self.speed_mps + top) * ramp_s
+        if ramp_m >= self.dist_m:  # reaches the junction while still speeding up
+            v = self.speed_mps
+            return self.start_s + (np.sqrt(v * v + 2.0 * self.accel_mps2 * self.dist_m) - v) / self.accel_mps2
+        return self.start_s + ramp_s + (self.dist_m - ramp_m) / max(top, 1e-9)
+
     def speed_command_mps(self, time_s: float, period_s: float) -> float:
         """The profile's speed one control period after ``time_s`` (``profile`` kind)."""
         return profile_state(self.profile, time_s - self.start_s + period_s)[1]
@@ -139,13 +152,52 @@ class JunctionPlan:
         self, key: PlanKey, states: Sequence[VehicleState], time_s: float, tol_m: float, tol_mps: float
     ) -> bool:
         """Whether the plan still holds at ``time_s`` for a zone with ``key`` and ``states``."""
-        if not self.reusable or key != self.key or tol_m <= 0 or tol_mps <= 0:
-            return False
+        return self.matches(key, tol_m, tol_mps) and not self.off_track(states, time_s, tol_m, tol_mps)
+
+    def matches(self, key: PlanKey, tol_m: float, tol_mps: float) -> bool:
+        """Whether the plan may be kept for a zone with ``key`` (tolerances 0: never)."""
+        return self.reusable and key == self.key and tol_m > 0 and tol_mps > 0
+
+    def off_track(
+        self, states: Sequence[VehicleState], time_s: float, tol_m: float, tol_mps: float
+    ) -> list[VehicleState]:
+        """The vehicles of ``states`` farther than the tolerances from their tracks."""
         tracks = self.tracks
-        return all(
-            s.vehicle_id not in tracks or tracks[s.vehicle_id].within(s, time_s, tol_m, tol_mps)
+        return [
+            s
             for s in states
-        )
+            if s.vehicle_id in tracks and not tracks[s.vehicle_id].within(s, time_s, tol_m, tol_mps)
+        ]
+
+    def after_passages(
+        self, passed_s: Mapping[str, float], anchor: tuple[str, float, int] | None, tol_s: float
+    ) -> JunctionPlan | None:
+        """The plan for the vehicles still approaching once ``passed_s`` (id -> passage time, s) passed.
+
+        Each passed vehicle must have passed within ``tol_s`` of its expected passage, and the new
+        ``anchor`` must be one of them (or unchanged); ``None`` otherwise: the rest is re-planned.
+        """
+        gone = [v for v in self.key.vehicle_ids if v in passed_s]
+        if not gone:
+            return self
+        for v in gone:
+            track = self.tracks.get(v)
+            if track is None or abs(passed_s[v] - track.passage_s()) > tol_s:
+                return None
+        if anchor != self.key.anchor and (anchor is None or anchor[0] not in gone):
+            return None
+        kept = [
+            (v, link)
+            for v, link in zip(self.key.vehicle_ids, self.key.links, strict=True)
+            if v not in passed_s
+        ]
+        key = PlanKey(tuple(v for v, _ in kept), anchor, tuple(link for _, link in kept))
+        tracks = {v: t for v, t in self.tracks.items() if v not in passed_s}
+        return JunctionPlan(key, self.time_s, tracks, self.reusable)
+
+    def with_tracks(self, tracks: Mapping[str, Track]) -> JunctionPlan:
+        """The same plan with some vehicles' tracks replaced (re-solved profiles)."""
+        return JunctionPlan(self.key, self.time_s, {**self.tracks, **tracks}, self.reusable)
 
     def kept_track(
         self,
