@@ -401,3 +401,29 @@ def test_a_follower_off_its_profile_beyond_the_tolerance_is_re_planned():
 def test_the_re_planning_tolerance_is_checked():
     with pytest.raises(ConfigError, match="replan_tolerance_s"):
         ThresholdController(replan_tolerance_s=-1.0)
+
+
+def test_observe_then_steer_each_follower_is_decide():
+    # the MPC's fallback observes every period and steers only the vehicles it is handed
+    def drive(split: bool) -> list:
+        ctrl = ThresholdController()
+        ctrl.reset(context())
+        log = []
+        for k, t in enumerate((10.0, 14.0, 15.0, 16.0, 17.0)):
+            dets = (detect("a", 10.0), detect("b", 14.0, branch="ramp")) if k == 1 else ()
+            states = {
+                "a": approaching("a", D1 - V0 * (t - 10.0)),
+                "b": approaching("b", D1 - V0 * (t - 14.0)),
+            }
+            obs = Observation(t, dets, (), states)
+            if split:
+                cmds = ctrl.observe(obs)
+                for v in sorted(ctrl.active_plans):
+                    cmds += ctrl.steer(v, obs)
+            else:
+                cmds = list(ctrl.decide(obs))
+            log.append(cmds)
+        return log
+
+    assert drive(split=True) == drive(split=False)
+    assert of_type([c for cmds in drive(split=True) for c in cmds], SetSpeed)
