@@ -1,7 +1,7 @@
 """MPC latency, OSQP object vs cvxpy-DPP per solve, surrogate fuel gap vs IPOPT, MPC/threshold wall time.
 
-Run: ``python benchmarks/mpc_latency.py [--duration-s 900] [--scenario i210] [--no-sumo]``. Prints
-measurements side by side; nothing here is asserted (timing targets live in benchmarks, not in tests).
+Run: ``python benchmarks/mpc_latency.py [--duration-s 900] [--scenario i210] [--rounds 2] [--no-sumo]``.
+Prints measurements side by side; nothing here is asserted (timing targets live in benchmarks, not in tests).
 """
 
 from __future__ import annotations
@@ -143,30 +143,41 @@ def surrogate_gap() -> None:
                 )
 
 
-def sumo_wall_ratio(duration_s: float, scenario: str = "single-junction") -> None:
+def sumo_wall_ratio(
+    duration_s: float, scenario: str = "single-junction", rounds: int = 2, seed: int = 0
+) -> None:
+    """Threshold and MPC runs of the same scenario and seed, interleaved ``rounds`` times (the
+    machine's load hits both alike); the ratio is of the median wall times."""
+    from platoonopt.scenario import load_scenario
     from platoonopt.sumo.executor import run
 
     overrides = {"duration_s": duration_s}
-    walls = {}
-    for name in ("threshold", "mpc"):
-        ctrl = MpcController() if name == "mpc" else name
-        start = time.perf_counter()
-        result = run(scenario, ctrl, seed=0, overrides=overrides)
-        walls[name] = time.perf_counter() - start
-        print(
-            f"{name:9s} wall {walls[name]:7.2f} s  total_fuel_g {result.summary['total_fuel_g']:.1f}  "
-            f"platoons {result.summary.get('platoons_formed')}"
-        )
-        if name == "mpc":
-            stats = ctrl.stats()
+    v_min = load_scenario(scenario, overrides).params.v_min_mps
+    walls: dict[str, list[float]] = {"threshold": [], "mpc": []}
+    for _ in range(rounds):
+        for name in ("threshold", "mpc"):
+            ctrl = MpcController(v_min_mps=v_min) if name == "mpc" else name
+            start = time.perf_counter()
+            result = run(scenario, ctrl, seed=seed, overrides=overrides)
+            walls[name].append(time.perf_counter() - start)
             print(
-                f"          decision latency median {stats['latency_ms_median']:.2f} ms, "
-                f"p99 {stats['latency_ms_p99']:.2f} ms; solves {stats['solves']}, "
-                f"failures {stats['failures']}, fallbacks {stats['fallbacks']}"
+                f"{name:9s} wall {walls[name][-1]:7.2f} s  "
+                f"total_fuel_g {result.summary['total_fuel_g']:.1f}  "
+                f"platoons {result.summary.get('platoons_formed')}"
             )
+            if name == "mpc":
+                stats = ctrl.stats()
+                print(
+                    f"          decision latency median {stats['latency_ms_median']:.2f} ms, "
+                    f"p99 {stats['latency_ms_p99']:.2f} ms over {stats['decisions']} decisions; "
+                    f"pairings {stats['pairings']}, plans kept {stats['plans_kept']}, QP solves "
+                    f"{stats['solves']}, profiles kept {stats['profiles_kept']}, "
+                    f"failures {stats['failures']}, fallbacks {stats['fallbacks']}"
+                )
+    ratio = float(np.median(walls["mpc"]) / np.median(walls["threshold"]))
     print(
-        f"wall-time ratio mpc / threshold on {scenario} ({duration_s:g} s): "
-        f"{walls['mpc'] / walls['threshold']:.2f}"
+        f"wall-time ratio mpc / threshold on {scenario} ({duration_s:g} s, seed {seed}, "
+        f"{rounds} rounds): {ratio:.2f}"
     )
 
 
@@ -175,6 +186,7 @@ def main() -> None:
     parser.add_argument("--duration-s", type=float, default=900.0)
     parser.add_argument("--no-sumo", action="store_true", help="skip the closed-loop SUMO runs")
     parser.add_argument("--scenario", default="single-junction", help="scenario of the closed-loop runs")
+    parser.add_argument("--rounds", type=int, default=2, help="interleaved threshold/MPC rounds")
     args = parser.parse_args()
     stats = synthetic_latency(args.duration_s)
     print(
@@ -182,13 +194,13 @@ def main() -> None:
         f"{stats['latency_ms_median']:.2f} ms, p99 {stats['latency_ms_p99']:.2f} ms over "
         f"{stats['decisions']} decisions; "
         f"QP median {stats['qp_ms_median']:.3f} ms; solves {stats['solves']}, failures {stats['failures']}, "
-        f"fallbacks {stats['fallbacks']}"
+        f"fallbacks {stats['fallbacks']}, pairings {stats['pairings']}, plans kept {stats['plans_kept']}"
     )
     osqp_vs_cvxpy()
     surrogate_gap()
     if not args.no_sumo:
         try:
-            sumo_wall_ratio(args.duration_s, args.scenario)
+            sumo_wall_ratio(args.duration_s, args.scenario, args.rounds)
         except Exception as exc:  # report, do not hide: the executor may be mid-change
             print(f"SUMO runs failed: {type(exc).__name__}: {exc}")
 

@@ -295,24 +295,24 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
     A block j..j+m-1 with leader at t puts member k at t + k·gap_steps; it may follow a placement
     of 0..j-1 whose last passage is at or before t (prefix minimum of ``best[j]``).
 
-    The blocks are grown one vehicle at a time: when vehicle i is placed, row k of ``avail`` and
-    ``block`` holds, for the block led by vehicle i-k with i as its last member, the prefix cost
-    before the leader and the block's cost so far, both by i's passage time; so every block ending
-    at i is priced by a few whole-array operations. Ties go to the block with the earliest leader,
-    as in a scan over leaders in order.
+    The blocks are grown one vehicle at a time: when vehicle i is placed, each open block (led by
+    an earlier vehicle, i its last member) holds two rows by i's passage time, the prefix cost
+    before its leader and the block's cost so far, so every block ending at i is priced by a few
+    whole-array operations. A block that is infinite everywhere stays so as it grows, and is
+    dropped. Ties go to the block with the earliest leader, as in a scan over leaders in order.
     """
     n, g = grid.single.shape
     gs = grid.gap_steps
-    rows_k = max(min(max_platoon_size, n), 1)
     best = np.full((n + 1, g), np.inf)
     size_at = np.zeros((n + 1, g), dtype=int)
     lead_at = np.zeros((n + 1, g), dtype=int)
     prefix_arg = np.zeros((n + 1, g), dtype=int)
     cols = np.arange(g)
-    avail_k = np.full((rows_k, g), np.inf)
-    block_k = np.full((rows_k, g), np.inf)
-    room = np.zeros(rows_k, dtype=int)  # largest block its leader may head (members ahead counted)
-    ks = np.arange(rows_k)
+    # open blocks, earliest leader first: prefix cost, block cost, members after the leader, size cap
+    avail_k = np.empty((0, g))
+    block_k = np.empty((0, g))
+    ks = np.empty(0, dtype=int)
+    room = np.empty(0, dtype=int)
     for i in range(n):
         if i == 0:
             avail = np.zeros(g)
@@ -320,26 +320,37 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
             avail = np.minimum.accumulate(best[i])
             idx = np.where(best[i] == avail, cols, 0)
             prefix_arg[i] = np.maximum.accumulate(idx)
-        # every block grows by vehicle i, gs grid steps behind its previous last member
-        if rows_k > 1:
-            avail_k[1:] = _shifted(avail_k[:-1], gs)
-            block_k[1:] = _shifted(block_k[:-1], gs) + grid.member[i] + grid.follow[i]
-            room[1:] = room[:-1]
-        avail_k[0], block_k[0] = avail, grid.lead[i]
-        room[0] = max_platoon_size - int(grid.ahead[i])
-        # candidates for best[i + 1]: blocks of k + 1 >= 2 vehicles (earliest leader first), then i alone
-        cand = np.empty((rows_k, g))
-        cand[: rows_k - 1] = (avail_k[1:] + block_k[1:])[::-1]
-        cand[rows_k - 1] = avail + grid.single[i]
-        allowed = np.concatenate([(ks[1:] + 1 <= room[1:])[::-1], [room[0] >= 1]])
-        cand[~allowed] = np.inf
-        pick = np.argmin(cand, axis=0)
-        value = cand[pick, cols]
+        # every open block grows by vehicle i, gs grid steps behind its previous last member
+        grow = ks + 2 <= room
+        avail_k, block_k, ks, room = avail_k[grow], block_k[grow], ks[grow] + 1, room[grow]
+        block_cost = avail_k
+        if len(ks):
+            avail_k = _shifted(avail_k, gs)
+            block_k = _shifted(block_k, gs) + grid.member[i] + grid.follow[i]
+            block_cost = avail_k + block_k
+            live = np.isfinite(block_cost).any(axis=1)
+            if not live.all():
+                avail_k, block_k, ks, room = avail_k[live], block_k[live], ks[live], room[live]
+                block_cost = block_cost[live]
+        # candidates for best[i + 1]: the blocks ending at i (earliest leader first), then i alone
+        single = avail + grid.single[i] if grid.ahead[i] < max_platoon_size else np.full(g, np.inf)
+        if len(ks):
+            cand = np.concatenate([block_cost, single[None, :]])
+            pick = np.argmin(cand, axis=0)
+            value = cand[pick, cols]
+            k = np.append(ks, 0)[pick]
+        else:
+            value, k = single, np.zeros(g, dtype=int)
         found = np.isfinite(value)
-        k = np.where(pick == rows_k - 1, 0, rows_k - 1 - pick)
         best[i + 1] = value
         size_at[i + 1] = np.where(found, k + 1, 0)
         lead_at[i + 1] = np.where(found, cols - k * gs, 0)
+        # i opens a block of its own (led by i), if it may have followers
+        cap = max_platoon_size - int(grid.ahead[i])
+        if cap >= 2:
+            avail_k = np.concatenate([avail_k, avail[None, :]])
+            block_k = np.concatenate([block_k, grid.lead[i][None, :]])
+            ks, room = np.append(ks, 0), np.append(room, cap)
     if not np.isfinite(best[n]).any():
         raise InfeasiblePairing(f"no FIFO-feasible plan for {n} vehicles")
     blocks: list[tuple[int, int, int]] = []
