@@ -1,11 +1,16 @@
 """The optimizing controller: optimal pairing and QP speed profiles, re-planned in a receding horizon.
 
-Every call of :meth:`MpcController.decide` (each control period, which includes every new
-detection) re-plans from the measured states: at each junction, the controlled vehicles inside its
+A plan of a junction is made from the measured states: the controlled vehicles inside its
 coordination zone are paired optimally (:mod:`platoonopt.controllers.pairing`), each vehicle that must
 change its arrival gets a QP speed profile to its planned junction passage
 (:mod:`platoonopt.controllers.qp`), and its first move -- the profile's speed one control period
-ahead -- is commanded. ``JoinPlatoon`` puts each trailing member behind its predecessor in the plan;
+ahead -- is commanded. :meth:`MpcController.decide` (each control period) re-plans a junction when
+something the pairing reads changed -- a detection, a passage off its planned time, a link the
+executor changed, a vehicle leaving the zone -- or a vehicle strayed from its plan by more than
+``replan_tol_m`` / ``replan_tol_mps``; otherwise the plan is kept and followed, a member off its
+profile gets a new QP profile to the same slot, and a member whose slot a re-pairing keeps keeps its
+profile (:mod:`platoonopt.controllers.replan`; ``replan_tol_m=0`` re-plans every period).
+``JoinPlatoon`` puts each trailing member behind its predecessor in the plan;
 a changed plan sends ``LeavePlatoon``/``JoinPlatoon``. A trailing member the pairing lets join late
 (it cannot reach its slot; see ``late_join_s`` in :mod:`~platoonopt.controllers.pairing`) chases at
 V̂f instead of following a QP profile. After the junction every trailing member closes on its
@@ -30,9 +35,9 @@ members) default to 60 s, and a late member may chase past the end of the shared
 (``chase_beyond_platoon``); ``docs/design/mpc.md`` has the fuel measured for each setting.
 
 Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
-:class:`~platoonopt.controllers.threshold.ThresholdController` runs alongside on the same
-observations, and its commands for that vehicle are used. Counters and decision latencies are
-exposed by :meth:`MpcController.stats`.
+:class:`~platoonopt.controllers.threshold.ThresholdController` observes the same observations
+(detections, passages, exits) and steers a vehicle only when it is handed one; its commands for
+that vehicle are used. Counters and decision latencies are exposed by :meth:`MpcController.stats`.
 """
 
 from __future__ import annotations
@@ -390,31 +395,25 @@ class MpcController:
         plan = previous.after_passages(passed, key.anchor, tol_s)
         if plan is None or not plan.matches(key, self.replan_tol_m, self.replan_tol_mps):
             return None
-        resolved: dict[str, Track] = {}
-        for state in plan.off_track(zone, obs.time_s, self.replan_tol_m, self.replan_tol_mps):
-            track = plan.tracks[state.vehicle_id]
-            dist_m = max(state.dist_to_junction_m or 0.0, 0.0)
-            speed = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
-            if track.kind == "chase":  # it goes on chasing: predicted anew from where it is
-                resolved[state.vehicle_id] = dataclasses.replace(
-                    track, start_s=obs.time_s, dist_m=dist_m, speed_mps=speed
-                )
-                continue
-            if track.kind != "profile":
-                return None  # a released vehicle off its course: re-pair
-            if track.arrival_s - obs.time_s < self.hold_s:
-                continue  # its last seconds: the command in force holds, as in a re-plan
-            self._counts["solves"] += 1
-            profile = self._qp.solve(
-                dist_m, track.arrival_s - obs.time_s, speed, ctx.v0_mps, state.vehicle_id
-            )
-            self._qp_s.append(profile.solve_time_s)
-            if not profile.ok:
-                return None
-            resolved[state.vehicle_id] = Track(
-                "profile", obs.time_s, dist_m, speed, track.arrival_s, track.predecessor_id, profile
-            )
-        return plan.with_tracks(resolved) if resolved else plan
+        return plan.refreshed(
+            zone,
+            obs.time_s,
+            (self.replan_tol_m, self.replan_tol_mps),
+            self.hold_s,
+            ctx.v_cap_mps,
+            self._resolve,
+        )
+
+    def _resolve(self, state: VehicleState, track: Track, dist_m: float, speed_mps: float) -> Track | None:
+        """A new QP profile to ``track``'s slot from the measured state (``None``: no profile)."""
+        ctx = self._context()
+        now_s = self._observation.time_s
+        self._counts["solves"] += 1
+        profile = self._qp.solve(dist_m, track.arrival_s - now_s, speed_mps, ctx.v0_mps, state.vehicle_id)
+        self._qp_s.append(profile.solve_time_s)
+        if not profile.ok:
+            return None
+        return Track("profile", now_s, dist_m, speed_mps, track.arrival_s, track.predecessor_id, profile)
 
     def _follow_plan(self, plan: JunctionPlan, now_s: float, out: list[Command]) -> None:
         """Command every member of a plan that still holds as the plan says (no pairing, no QP)."""

@@ -27,8 +27,8 @@ What a track predicts, by what its vehicle was told:
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import numpy as np
@@ -198,6 +198,38 @@ class JunctionPlan:
     def with_tracks(self, tracks: Mapping[str, Track]) -> JunctionPlan:
         """The same plan with some vehicles' tracks replaced (re-solved profiles)."""
         return JunctionPlan(self.key, self.time_s, {**self.tracks, **tracks}, self.reusable)
+
+    def refreshed(
+        self,
+        states: Sequence[VehicleState],
+        time_s: float,
+        tol: tuple[float, float],
+        hold_s: float,
+        v_cap_mps: float,
+        resolve: Callable[[VehicleState, Track, float, float], Track | None],
+    ) -> JunctionPlan | None:
+        """The plan with the vehicles off their tracks put back on one, or ``None``: re-pair.
+
+        A chaser goes on chasing, predicted anew from where it is; a QP member gets a new profile
+        to the same slot from ``resolve(state, track, dist_m, speed_mps)`` (``None`` there: re-pair)
+        unless it is in its last ``hold_s`` before the junction, where the command in force holds
+        as in a re-plan; a released vehicle off its course re-pairs the junction.
+        """
+        resolved: dict[str, Track] = {}
+        for state in self.off_track(states, time_s, *tol):
+            track = self.tracks[state.vehicle_id]
+            dist_m = max(state.dist_to_junction_m or 0.0, 0.0)
+            speed = min(max(state.speed_mps, 0.0), v_cap_mps)
+            if track.kind == "chase":
+                resolved[state.vehicle_id] = replace(track, start_s=time_s, dist_m=dist_m, speed_mps=speed)
+            elif track.kind != "profile":
+                return None
+            elif track.arrival_s - time_s >= hold_s:
+                new = resolve(state, track, dist_m, speed)
+                if new is None:
+                    return None
+                resolved[state.vehicle_id] = new
+        return self.with_tracks(resolved) if resolved else self
 
     def kept_track(
         self,
