@@ -392,7 +392,7 @@ class MpcController:
         ctx = self._context()
         passed = {p.vehicle_id: p.time_s for p in obs.passages if p.junction_id == jid}
         tol_s = max(self.replan_tol_m / ctx.v0_mps, self._settings[jid].step_s)
-        plan = previous.after_passages(passed, key.anchor, tol_s)
+        plan = previous.after_leaving(set(key.vehicle_ids), passed, key.anchor, tol_s)
         if plan is None or not plan.matches(key, self.replan_tol_m, self.replan_tol_mps):
             return None
         return plan.refreshed(

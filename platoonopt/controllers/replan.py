@@ -92,19 +92,6 @@ class Track:
             and abs(state.speed_mps - expected[1]) <= tol_mps
         )
 
-    def passage_s(self) -> float:
-        """When the vehicle is expected at the junction (absolute, s): a chaser when it gets there at
-        its speed, any other vehicle at its planned passage."""
-        if self.kind != "chase":
-            return self.arrival_s
-        top = max(self.target_mps, self.speed_mps)
-        ramp_s = (top - self.speed_mps) / self.accel_mps2 if self.accel_mps2 > 0 else 0.0
-        ramp_m = 0.5 * (self.speed_mps + top) * ramp_s
-        if ramp_m >= self.dist_m:  # reaches the junction while still speeding up
-            v = self.speed_mps
-            return self.start_s + (np.sqrt(v * v + 2.0 * self.accel_mps2 * self.dist_m) - v) / self.accel_mps2
-        return self.start_s + ramp_s + (self.dist_m - ramp_m) / max(top, 1e-9)
-
     def speed_command_mps(self, time_s: float, period_s: float) -> float:
         """The profile's speed one control period after ``time_s`` (``profile`` kind)."""
         return profile_state(self.profile, time_s - self.start_s + period_s)[1]
@@ -169,30 +156,43 @@ class JunctionPlan:
             if s.vehicle_id in tracks and not tracks[s.vehicle_id].within(s, time_s, tol_m, tol_mps)
         ]
 
-    def after_passages(
-        self, passed_s: Mapping[str, float], anchor: tuple[str, float, int] | None, tol_s: float
+    def after_leaving(
+        self,
+        present: set[str],
+        passed_s: Mapping[str, float],
+        anchor: tuple[str, float, int] | None,
+        tol_s: float,
     ) -> JunctionPlan | None:
-        """The plan for the vehicles still approaching once ``passed_s`` (id -> passage time, s) passed.
+        """The plan for the vehicles still in the zone (``present``); ``None``: re-plan the rest.
 
-        Each passed vehicle must have passed within ``tol_s`` of its expected passage, and the new
-        ``anchor`` must be one of them (or unchanged); ``None`` otherwise: the rest is re-planned.
+        A vehicle that passed the junction (``passed_s``: id -> passage time, s) must have passed
+        within ``tol_s`` of its expected passage (a chaser and a vehicle in its last seconds, under
+        the command in force, are not held to it: the slots behind them are planned in absolute
+        time); one that left the zone otherwise (an off-ramp, an exit) must have no member planned
+        behind it. The new ``anchor`` must be a vehicle that passed now, or the old one.
         """
-        gone = [v for v in self.key.vehicle_ids if v in passed_s]
+        gone = [v for v in self.key.vehicle_ids if v not in present]
         if not gone:
             return self
+        followed = {t.predecessor_id for t in self.tracks.values()}
         for v in gone:
             track = self.tracks.get(v)
-            if track is None or abs(passed_s[v] - track.passage_s()) > tol_s:
+            if track is None:
                 return None
-        if anchor != self.key.anchor and (anchor is None or anchor[0] not in gone):
+            if v not in passed_s:
+                if v in followed:
+                    return None
+            elif track.kind in ("profile", "cruise") and abs(passed_s[v] - track.arrival_s) > tol_s:
+                return None
+        if anchor != self.key.anchor and (
+            anchor is None or anchor[0] not in gone or anchor[0] not in passed_s
+        ):
             return None
         kept = [
-            (v, link)
-            for v, link in zip(self.key.vehicle_ids, self.key.links, strict=True)
-            if v not in passed_s
+            (v, link) for v, link in zip(self.key.vehicle_ids, self.key.links, strict=True) if v in present
         ]
         key = PlanKey(tuple(v for v, _ in kept), anchor, tuple(link for _, link in kept))
-        tracks = {v: t for v, t in self.tracks.items() if v not in passed_s}
+        tracks = {v: t for v, t in self.tracks.items() if v in present}
         return JunctionPlan(key, self.time_s, tracks, self.reusable)
 
     def with_tracks(self, tracks: Mapping[str, Track]) -> JunctionPlan:

@@ -57,9 +57,6 @@ def test_chase_and_cruise_tracks() -> None:
     dist, speed = chase.predict(ramp_s + 10.0)
     assert speed == pytest.approx(17.88)
     assert dist == pytest.approx(800.0 - (0.5 * (V0 + 17.88) * ramp_s + 17.88 * 10.0))
-    # its expected passage is where the prediction reaches the junction, not its slot
-    assert chase.predict(chase.passage_s())[0] == pytest.approx(0.0, abs=1e-6)
-    assert chase.passage_s() != chase.arrival_s
     cruise = Track("cruise", 10.0, 500.0, V0, 10.0 + 500.0 / V0)
     assert cruise.predict(20.0) == pytest.approx((500.0 - 10.0 * V0, V0))
     assert Track("hold", 0.0, 30.0, V0, 2.0).predict(1.0) is None
@@ -102,13 +99,16 @@ def test_an_on_time_passage_leaves_the_rest_of_the_plan_in_force() -> None:
     b = Track("chase", 0.0, 400.0, V0, 28.0, "a", target_mps=17.88, accel_mps2=0.5)
     plan = _plan({"a": a, "b": b})
     anchor = ("a", a.arrival_s, 0)
-    rest = plan.after_passages({"a": a.arrival_s + 0.05}, anchor, 0.15)
+    rest = plan.after_leaving({"b"}, {"a": a.arrival_s + 0.05}, anchor, 0.15)
     assert rest is not None and rest.key == PlanKey(("b",), anchor, ("a",)) and set(rest.tracks) == {"b"}
-    assert plan.after_passages({"a": a.arrival_s + 0.5}, anchor, 0.15) is None  # late: re-plan
-    assert plan.after_passages({"a": a.arrival_s}, ("z", 1.0, 0), 0.15) is None  # another anchor
-    assert plan.after_passages({}, None, 0.15) is plan
-    # a chaser is expected when it gets there at its speed, not at its slot
-    assert plan.after_passages({"b": b.passage_s()}, ("b", b.passage_s(), 1), 0.15) is not None
+    assert plan.after_leaving({"b"}, {"a": a.arrival_s + 0.5}, anchor, 0.15) is None  # late: re-plan
+    assert plan.after_leaving({"b"}, {"a": a.arrival_s}, ("z", 1.0, 0), 0.15) is None  # another anchor
+    assert plan.after_leaving({"a", "b"}, {}, None, 0.15) is plan
+    # a chaser is not held to a passage time: the slots behind it are absolute
+    assert plan.after_leaving({"a"}, {"b": b.arrival_s + 3.0}, ("b", b.arrival_s + 3.0, 1), 0.15) is not None
+    # leaving the zone without passing (an off-ramp): fine for b, whom nobody follows; not for a
+    assert plan.after_leaving({"a"}, {}, None, 0.15) is not None
+    assert plan.after_leaving({"b"}, {}, None, 0.15) is None
 
 
 def test_same_slot_keeps_the_profile() -> None:
