@@ -27,11 +27,11 @@ What a track predicts, by what its vehicle was told:
 
 from __future__ import annotations
 
+import bisect
+import weakref
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from typing import Literal
-
-import numpy as np
 
 from platoonopt.controllers.base import VehicleState
 from platoonopt.controllers.qp import SpeedProfile
@@ -101,12 +101,40 @@ def profile_state(profile: SpeedProfile | None, tau_s: float) -> tuple[float, fl
     """(distance travelled in m, speed in m/s) ``tau_s`` into a profile; past its end, at its end speed."""
     if profile is None:
         raise ValueError("a profile track needs its profile")
-    t, p, v, a = profile.time_s, profile.position_m, profile.speed_mps, profile.accel_mps2
-    if tau_s >= t[-1]:
-        return float(p[-1] + v[-1] * (tau_s - t[-1])), float(v[-1])
-    k = int(np.clip(np.searchsorted(t, tau_s, side="right") - 1, 0, len(a) - 1))
-    dt = tau_s - t[k]
-    return float(p[k] + v[k] * dt + 0.5 * a[k] * dt * dt), float(v[k] + a[k] * dt)
+    return _knots(profile).state(tau_s)
+
+
+@dataclass(frozen=True)
+class _Knots:
+    """A profile's knots as Python floats: one scalar look-up per period needs no numpy call."""
+
+    time_s: list[float]
+    position_m: list[float]
+    speed_mps: list[float]
+    accel_mps2: list[float]
+
+    def state(self, tau_s: float) -> tuple[float, float]:
+        t, p, v, a = self.time_s, self.position_m, self.speed_mps, self.accel_mps2
+        if tau_s >= t[-1]:
+            return p[-1] + v[-1] * (tau_s - t[-1]), v[-1]
+        k = min(max(bisect.bisect_right(t, tau_s) - 1, 0), len(a) - 1)
+        dt = tau_s - t[k]
+        return p[k] + v[k] * dt + 0.5 * a[k] * dt * dt, v[k] + a[k] * dt
+
+
+_KNOTS: weakref.WeakKeyDictionary[SpeedProfile, _Knots] = weakref.WeakKeyDictionary()
+
+
+def _knots(profile: SpeedProfile) -> _Knots:
+    knots = _KNOTS.get(profile)
+    if knots is None:
+        knots = _KNOTS[profile] = _Knots(
+            profile.time_s.tolist(),
+            profile.position_m.tolist(),
+            profile.speed_mps.tolist(),
+            profile.accel_mps2.tolist(),
+        )
+    return knots
 
 
 @dataclass(frozen=True)
