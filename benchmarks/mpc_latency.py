@@ -14,8 +14,10 @@ import numpy as np
 from platoonopt.controllers.base import (
     ControlContext,
     DetectionEvent,
+    JoinPlatoon,
     JunctionInfo,
     JunctionPassage,
+    LeavePlatoon,
     Observation,
     ReleaseSpeed,
     SetSpeed,
@@ -37,7 +39,15 @@ def synthetic_latency(duration_s: float = 900.0, headway_s: float = 8.0, seed: i
     departs = np.cumsum(rng.exponential(headway_s, size=int(duration_s / headway_s * 2)))
     departs = departs[departs < duration_s - 120]
     trucks = [
-        dict(id=f"t{i}", branch=("main", "ramp")[i % 2], depart=float(t), pos=-1.0, v=V0_MPS, target=None)
+        dict(
+            id=f"t{i}",
+            branch=("main", "ramp")[i % 2],
+            depart=float(t),
+            pos=-1.0,
+            v=V0_MPS,
+            target=None,
+            pred=None,
+        )
         for i, t in enumerate(departs)
     ]
     ctx = ControlContext(
@@ -73,7 +83,9 @@ def synthetic_latency(duration_s: float = 900.0, headway_s: float = 8.0, seed: i
                 if before < P.d1_m <= t["pos"]:
                     passes.append(JunctionPassage(t["id"], "J1", t["branch"], now))
         states = {
-            t["id"]: VehicleState(t["id"], t["v"], 0.0, "e", "J1", P.d1_m - t["pos"])
+            t["id"]: VehicleState(
+                t["id"], t["v"], 0.0, "e", "J1", P.d1_m - t["pos"], predecessor_id=t["pred"]
+            )
             for t in trucks
             if 0 <= t["pos"] < P.d1_m
         }
@@ -83,6 +95,10 @@ def synthetic_latency(duration_s: float = 900.0, headway_s: float = 8.0, seed: i
                 truck["target"] = cmd.speed_mps
             elif isinstance(cmd, ReleaseSpeed):
                 truck["target"] = None
+            elif isinstance(cmd, JoinPlatoon):  # the links as an executor keeps them
+                truck["pred"] = cmd.leader_id
+            elif isinstance(cmd, LeavePlatoon):
+                truck["pred"] = None
     return ctrl.stats()
 
 
