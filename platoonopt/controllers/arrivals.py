@@ -12,7 +12,8 @@ The integral over each grid interval uses the same 8-point Gauss-Legendre rule i
 ``arrival_table`` applies to a whole ramp (the two are the same formula: v = v1 + a·t maps the time
 nodes onto the speed nodes), so both are exact for the fuel polynomial and agree to rounding wherever
 neither SUMO's clamp at zero nor its coasting cut falls inside a ramp; where one does, the piecewise
-rule here is the finer quadrature. The fuel model is used only through ``rate_mg_s(v, a)``.
+rule here is the finer quadrature. The fuel model (any :class:`~platoonopt.consumption.CostModel`)
+is used only through ``cost_rate_milli_s(v, a)``.
 """
 
 from __future__ import annotations
@@ -49,7 +50,8 @@ class ArrivalTabulator:
         self._speeds = np.unique(np.concatenate([knots, [ve]]))
         self._g_speeds = self._g_at(self._speeds)
         self._g_end = self._g_at(np.array([ve]))[:, 0]
-        self._cruise_rate = np.asarray(fuel_model.rate_mg_s(self._speeds, np.zeros_like(self._speeds)), float)  # type: ignore[attr-defined]
+        rate = fuel_model.cost_rate_milli_s(self._speeds, np.zeros_like(self._speeds))  # type: ignore[attr-defined]
+        self._cruise_rate = np.asarray(rate, dtype=float)
         self._base = int(np.flatnonzero(self._speeds == ve)[0])
 
     def _integral_g(self, v_from: np.ndarray, v_to: np.ndarray, accel: np.ndarray) -> np.ndarray:
@@ -57,7 +59,8 @@ class ArrivalTabulator:
         v_from, v_to, accel = np.broadcast_arrays(v_from, v_to, accel)
         half = 0.5 * (v_to - v_from)
         v = v_from[..., None] + half[..., None] * (_GL_NODES + 1.0)
-        rate = self.fuel_model.rate_mg_s(np.maximum(v, 0.0), np.broadcast_to(accel[..., None], v.shape))  # type: ignore[attr-defined]
+        a = np.broadcast_to(accel[..., None], v.shape)
+        rate = self.fuel_model.cost_rate_milli_s(np.maximum(v, 0.0), a)  # type: ignore[attr-defined]
         return half / accel * np.sum(_GL_WEIGHTS * rate, axis=-1) / 1000.0
 
     def _nearest_knot(self, v_mps: np.ndarray) -> np.ndarray:
@@ -81,7 +84,7 @@ class ArrivalTabulator:
         a = np.broadcast_to(accel[..., None], v.shape)
         flat_v = np.concatenate([np.maximum(v, 0.0).ravel(), cruise_points])
         flat_a = np.concatenate([a.ravel(), np.zeros(len(cruise_points))])
-        rate = np.asarray(self.fuel_model.rate_mg_s(flat_v, flat_a), dtype=float)  # type: ignore[attr-defined]
+        rate = np.asarray(self.fuel_model.cost_rate_milli_s(flat_v, flat_a), dtype=float)  # type: ignore[attr-defined]
         n_gl = v.size
         rest = half / accel * np.sum(_GL_WEIGHTS * rate[:n_gl].reshape(v.shape), axis=-1) / 1000.0
         return self._g_knots[:, k] + rest, rate[n_gl:]

@@ -34,6 +34,11 @@ Late joins. Since a CACC follower closes its gap within r1 in proportion to it
 members) default to 60 s, and a late member may chase past the end of the shared road
 (``chase_beyond_platoon``); ``docs/design/mpc.md`` has the fuel measured for each setting.
 
+Cost model. Pairing, maneuver tables and the QP price ``context.fuel_model``, any
+:class:`~platoonopt.consumption.CostModel`: the HBEFA fuel model, or in electric mode the electric
+truck's battery energy, whose pairing also charges each member the join cost of the CACC closing
+excursion (see ``join_gap_m`` for when members join there).
+
 Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
 :class:`~platoonopt.controllers.threshold.ThresholdController` observes the same observations
 (detections, passages, exits) and steers a vehicle only when it is handed one; its commands for
@@ -77,6 +82,9 @@ from platoonopt.errors import check_bool, check_range
 from platoonopt.params import BOUNDS, RunParams
 
 _DEFAULTS = RunParams()
+#: With the electric truck a member planned behind a predecessor joins it (and may switch to CACC)
+#: only within this time gap (s, at V0) or at the junction: see ``join_gap_m``.
+ELECTRIC_JOIN_GAP_S = 3.0
 
 
 @dataclass(frozen=True)
@@ -122,6 +130,12 @@ class MpcController:
         chase_beyond_platoon: let a late member chase past the end of the road it shares with its
             predecessor (the chase then pays through speed alone, where fuel per metre falls with
             speed); False requires every late join to end in a platoon.
+        join_gap_m: a planned member is told to join its predecessor only once it drives at most this
+            far behind it (SUMO's leader gap) or when it passes the junction; until then its own profile
+            brings it in. ``None``: join as soon as planned, except with a cost model in Wh (the electric
+            truck), where it is :data:`ELECTRIC_JOIN_GAP_S` at V0: a joined member within r1 closes by the
+            CACC law at up to V̂f, and every such speed excursion loses the recuperation share of its
+            kinetic energy (``docs/design/drafting-in-sumo.md``).
     """
 
     name = "mpc"
@@ -142,6 +156,7 @@ class MpcController:
         hard_braking: bool = True,
         hold_s: float = 4.0,
         chase_beyond_platoon: bool = True,
+        join_gap_m: float | None = None,
         replan_tol_m: float = 2.0,
         replan_tol_mps: float = 0.5,
     ) -> None:
@@ -163,6 +178,7 @@ class MpcController:
         self.replan_tol_m = check_range("replan_tol_m", replan_tol_m, 0, 1000)
         self.replan_tol_mps = check_range("replan_tol_mps", replan_tol_mps, 0, 100)
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
+        self.join_gap_m = None if join_gap_m is None else check_range("join_gap_m", join_gap_m, 0, 1000)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
         self._ctx: ControlContext | None = None
 
@@ -201,6 +217,7 @@ class MpcController:
                 keep_bonus_g=self.keep_bonus_g,
                 late_join_s=self.late_join_s,
                 chase_beyond_platoon=self.chase_beyond_platoon,
+                value_of_time_g_per_s=context.value_of_time_g_per_s,
             )
             for j in context.junctions
         }
@@ -213,6 +230,10 @@ class MpcController:
         self._fb_join: dict[str, str | None] = {}
         self._plan_pred: dict[str, str | None] = {}
         self._chasing: set[str] = set()  # late members chasing their predecessor at V̂f
+        self._deferred: dict[str, tuple[str, str]] = {}  # member -> (planned predecessor, junction)
+        self._join_gap_m = self.join_gap_m
+        if self._join_gap_m is None and getattr(fuel, "cost_unit", "g") == "Wh":
+            self._join_gap_m = ELECTRIC_JOIN_GAP_S * context.v0_mps
         self._closing: dict[str, tuple[str, bool]] = {}  # follower past its junction -> (junction, seen zone)
         self._counts = dict(
             decisions=0,
@@ -251,6 +272,7 @@ class MpcController:
                 self._fb_join,
                 self._plan_pred,
                 self._closing,
+                self._deferred,
             ):
                 store.pop(vid, None)
             self._speed_set.discard(vid)
@@ -306,6 +328,9 @@ class MpcController:
                     self._joined[vid] = state.predecessor_id
 
     def _on_passage(self, vid: str, jid: str, time_s: float, commands: list[Command]) -> None:
+        planned = self._deferred.pop(vid, None)
+        if planned is not None and planned[1] == jid:  # a deferred join: the member is at its slot
+            self._set_membership(vid, planned[0], jid, commands)
         pred = self._joined.get(vid)
         self._passed[jid] = _Passed(vid, time_s, self._routes.get(vid, ()))
         self._chasing.discard(vid)
@@ -351,8 +376,9 @@ class MpcController:
         previous = self._kept_plan(jid, key, zone, obs)
         if previous is not None:
             self._counts["plans_kept"] += 1
-            self._plans[jid] = previous
-            self._follow_plan(previous, obs.time_s, out)
+            self._follow_plan(previous, zone, jid, obs.time_s, out)
+            # the links as they are after this period's commands (a deferred join made now)
+            self._plans[jid] = dataclasses.replace(previous, key=self._plan_key(zone, anchor))
             return
         previous = self._plans.get(jid)
         vehicles, tables = self._pairing_vehicles(jid, zone, obs, anchor)
@@ -415,15 +441,20 @@ class MpcController:
             return None
         return Track("profile", now_s, dist_m, speed_mps, track.arrival_s, track.predecessor_id, profile)
 
-    def _follow_plan(self, plan: JunctionPlan, now_s: float, out: list[Command]) -> None:
+    def _follow_plan(
+        self, plan: JunctionPlan, zone: list[VehicleState], jid: str, now_s: float, out: list[Command]
+    ) -> None:
         """Command every member of a plan that still holds as the plan says (no pairing, no QP)."""
         ctx = self._context()
+        states = {s.vehicle_id: s for s in zone}
         for vid, track in plan.tracks.items():
             if track.kind == "chase":
                 out.append(SetSpeed(vid, ctx.v_cap_mps))
             elif track.kind == "profile" and track.arrival_s - now_s >= self.hold_s:
                 speed = track.speed_command_mps(now_s, ctx.control_period_s)
                 out.append(SetSpeed(vid, float(min(max(speed, 0.0), ctx.v_cap_mps))))
+                if vid in self._deferred and vid in states:  # a deferred join: is it in place now?
+                    self._link(vid, track.predecessor_id, states[vid], jid, out)
             else:
                 continue
             self._speed_set.add(vid)
@@ -542,7 +573,7 @@ class MpcController:
             speed = min(max(same.speed_command_mps(now_s, ctx.control_period_s), 0.0), ctx.v_cap_mps)
             out.append(SetSpeed(vid, float(speed)))
             self._speed_set.add(vid)
-            self._set_membership(vid, pred, jid, out)
+            self._link(vid, pred, state, jid, out)
             return same
         self._counts["solves"] += 1
         speed_now = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
@@ -555,8 +586,17 @@ class MpcController:
         speed = min(max(profile.speed_at(ctx.control_period_s), 0.0), ctx.v_cap_mps)
         out.append(SetSpeed(vid, float(speed)))
         self._speed_set.add(vid)
-        self._set_membership(vid, pred, jid, out)
+        self._link(vid, pred, state, jid, out)
         return Track("profile", now_s, dist_m, speed_now, arrival_s, pred, profile)
+
+    def _link(self, vid: str, pred: str | None, state: VehicleState, jid: str, out: list[Command]) -> None:
+        """Link a QP member to its planned predecessor, or defer the join until it is in place."""
+        near = state.leader_id == pred and (state.leader_gap_m or 0.0) <= (self._join_gap_m or 0.0)
+        if pred is None or self._join_gap_m is None or self._joined.get(vid) == pred or near:
+            self._set_membership(vid, pred, jid, out)
+        else:  # join once in place: a joined member within r1 closes by the CACC law, not this profile
+            self._set_membership(vid, None, jid, out)
+            self._deferred[vid] = (pred, jid)
 
     def _use_fallback(self, vid: str, jid: str, fb: list[Command], out: list[Command]) -> None:
         self._counts["fallbacks"] += 1
@@ -586,6 +626,7 @@ class MpcController:
             self._speed_set.discard(vid)
 
     def _set_membership(self, vid: str, pred: str | None, jid: str, out: list[Command]) -> None:
+        self._deferred.pop(vid, None)
         if self._joined.get(vid) == pred:
             return
         # only the link in front of vid changes: members planned behind it keep their links

@@ -2,7 +2,8 @@
 
 Given the controlled vehicles approaching one junction (both branches), choose platoons and their
 meeting times to minimise the summed ΔF1 + ΔF2 (paper, "Minimizing Fuel Consumption": ΔTC_k =
-ΔF1^k + ΔF2^k) under the FuelModel:
+ΔF1^k + ΔF2^k) under the cost model (:class:`~platoonopt.consumption.CostModel`; the FuelModel's
+fuel in g, or the electric truck's battery energy in Wh):
 
 - ΔF1 of each vehicle is the fuel of its arrival maneuver minus that of cruising on at V0
   (:mod:`platoonopt.controllers.maneuver`, the ``complete`` shape, c0 kept).
@@ -70,6 +71,16 @@ class PairingSettings:
         v0_mps, v_cap_mps: cruise speed and V̂f, used to price late joins.
         chase_gain_g_per_m: fuel per metre at V0 minus that at V̂f (constant speed), what chasing
             saves per metre driven (negative where fuel per metre rises with speed).
+        value_of_time_g_per_s: grams of fuel a second of delay is worth: a leader or member passing
+            the junction t seconds after its uncoordinated arrival costs this × t more (t < 0: less).
+            Time a late member gains by chasing after the junction is not counted.
+        saving_g_per_m: what a trailing member saves per platooned metre; ``None``: η·θ.
+        lead_saving_g_per_m: what a platoon's first member saves per metre while its first follower
+            drafts it, credited to that follower (0 with the paper's ΔF2).
+        join_cost_g: fixed cost of every trailing member (0 with the paper's model).
+
+    With the electric truck (:class:`~platoonopt.consumption.PlatoonEnergy`) every ``_g`` value is in
+    Wh and the savings are the drag-reduced ones at the platoon's gap (η is not used).
     """
 
     gap_s: float
@@ -85,6 +96,10 @@ class PairingSettings:
     v_cap_mps: float = 0.0
     chase_gain_g_per_m: float = 0.0
     chase_beyond_platoon: bool = False
+    saving_g_per_m: float | None = None
+    lead_saving_g_per_m: float = 0.0
+    join_cost_g: float = 0.0
+    value_of_time_g_per_s: float = 0.0
 
     def __post_init__(self) -> None:
         check_range("gap_s", self.gap_s, 0, None)
@@ -94,6 +109,7 @@ class PairingSettings:
         check_range("d2_m", self.d2_m, 0, None)
         check_range("grid_step_s", self.grid_step_s, 0, None, lo_open=True)
         check_range("late_join_s", self.late_join_s, 0, None)
+        check_range("value_of_time_g_per_s", self.value_of_time_g_per_s, 0, None)
         if self.late_join_s > 0 and not 0 < self.v0_mps < self.v_cap_mps:
             raise ConfigError(
                 "v_cap_mps",
@@ -116,17 +132,21 @@ class PairingSettings:
         keep_bonus_g: float = 0.0,
         late_join_s: float = 0.0,
         chase_beyond_platoon: bool = False,
+        value_of_time_g_per_s: float = 0.0,
     ) -> PairingSettings:
-        """Settings of one junction with θ and the chase gain taken from ``fuel_model``.
+        """Settings of one junction with θ, the savings and the chase gain taken from ``fuel_model``
+        (a :class:`~platoonopt.consumption.CostModel`).
 
         Late joins are off where V̂f is not above V0 (nothing can chase).
         """
-        per_m = fuel_model.fuel_per_m_g(np.array([v0_mps, v_cap_mps]))  # type: ignore[attr-defined]
+        per_m = fuel_model.cost_per_m(np.array([v0_mps, v_cap_mps]))  # type: ignore[attr-defined]
+        member = fuel_model.platoon_saving_per_m(v0_mps, eta, False)  # type: ignore[attr-defined]
+        first = fuel_model.platoon_saving_per_m(v0_mps, eta, True)  # type: ignore[attr-defined]
         return cls(
             gap_s,
             max_platoon_size,
             eta,
-            fuel_model.theta_g_per_m(v0_mps),  # type: ignore[attr-defined]
+            float(fuel_model.cost_per_m(v0_mps)),  # type: ignore[attr-defined]
             d2_m,
             dict(downstream_m),
             grid_step_s,
@@ -136,7 +156,16 @@ class PairingSettings:
             v_cap_mps,
             float(per_m[0] - per_m[1]),
             chase_beyond_platoon,
+            member,
+            first - member,
+            float(fuel_model.join_cost(v0_mps)),  # type: ignore[attr-defined]
+            value_of_time_g_per_s,
         )
+
+    @property
+    def member_saving_g_per_m(self) -> float:
+        """Saving per platooned metre of a trailing member: ``saving_g_per_m``, else η·θ."""
+        return self.eta * self.theta_g_per_m if self.saving_g_per_m is None else self.saving_g_per_m
 
     @property
     def gap_steps(self) -> int:
@@ -221,6 +250,7 @@ class PairingGrid:
     anchored: bool = False
     bonus: np.ndarray | None = None
     earliest_s: np.ndarray | None = None  # absolute earliest passage of each vehicle
+    first_follow: np.ndarray | None = None  # follow, plus the leader's saving when i is a first follower
 
 
 def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: PairingSettings) -> PairingGrid:
@@ -260,7 +290,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
     earliest = np.array([v.passed_at_s if v.table is None else now_s + v.table.earliest_s for v in ordered])
     for i in range(1, n):
         shared = shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
-        follow[i] = platoon_saving_g(shared, settings)
+        follow[i] = platoon_saving_g(shared, settings) + settings.join_cost_g
         if shared <= 0:  # no common road after the junction: i cannot platoon behind i - 1
             member[i] = np.inf
             continue
@@ -272,7 +302,20 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         if ordered[i].committed_to is not None and ordered[i].committed_to == ordered[i - 1].vehicle_id:
             bonus[i] = settings.keep_bonus_g
             follow[i] -= settings.keep_bonus_g
+    if settings.value_of_time_g_per_s > 0:  # price each second of delay against the uncoordinated arrival
+        for i, v in enumerate(ordered):
+            if v.table is not None:
+                delay_g = settings.value_of_time_g_per_s * (times - now_s - v.table.baseline_duration_s)
+                member[i] += delay_g
+                lead[i] += delay_g
     ahead = np.array([v.members_ahead for v in ordered], dtype=int)
+    first_follow = None
+    if settings.lead_saving_g_per_m:
+        shared_m = [0.0] + [
+            shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+            for i in range(1, n)
+        ]
+        first_follow = follow - settings.lead_saving_g_per_m * np.asarray(shared_m)
     return PairingGrid(
         times,
         tuple(v.vehicle_id for v in ordered),
@@ -285,6 +328,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         bool(anchors),
         bonus,
         earliest,
+        first_follow,
     )
 
 
@@ -326,7 +370,10 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
         block_cost = avail_k
         if len(ks):
             avail_k = _shifted(avail_k, gs)
-            block_k = _shifted(block_k, gs) + grid.member[i] + grid.follow[i]
+            follow = np.full(len(ks), grid.follow[i])
+            if grid.first_follow is not None:  # a platoon's first follower also earns its leader's saving
+                follow[(ks == 1) & (room == max_platoon_size)] = grid.first_follow[i]
+            block_k = _shifted(block_k, gs) + grid.member[i] + follow[:, None]
             block_cost = avail_k + block_k
             live = np.isfinite(block_cost).any(axis=1)
             if not live.all():
@@ -393,7 +440,8 @@ def solve_pairing(
             ids.append(grid.vehicle_ids[i])
             times.append(float(grid.times_s[t]))
             f1.append(float(cost))
-            f2.append(float(grid.follow[i] + grid.bonus[i]) if k > 0 else 0.0)
+            first_follower = k == 1 and grid.ahead[first] == 0
+            f2.append(float(_follow(grid, i, first_follower) + grid.bonus[i]) if k > 0 else 0.0)
         f1_total += sum(f1)
         f2_total += sum(f2)
         platoons.append(
@@ -402,3 +450,10 @@ def solve_pairing(
             )
         )
     return PairingResult(tuple(platoons), f1_total, f2_total, settings.step_s)
+
+
+def _follow(grid: PairingGrid, i: int, first_follower: bool) -> float:
+    """ΔF2 of vehicle i behind i − 1; a platoon's first follower also earns its leader's saving."""
+    if first_follower and grid.first_follow is not None:
+        return float(grid.first_follow[i])
+    return float(grid.follow[i])

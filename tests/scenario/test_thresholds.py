@@ -42,6 +42,24 @@ def test_single_junction_thresholds_come_from_its_geometry_and_demand():
     assert result.as_dict()["junctions"]["J1"]["case"] == want.case
 
 
+def test_cars_faster_than_the_road_chase_at_its_limit_and_merge_from_two_approaches():
+    cars = {"cav_emission_class": "HBEFA3/PC_G_EU4", "v0_mps": 25, "v_cap_mps": 33, "platoon_gap_s": 1.4}
+    j1 = scenario_thresholds(load_scenario("single-junction", {"duration_s": 600, **cars})).junctions["J1"]
+    # V̂f = 33 m/s is above the 29.06 m/s limit, which caps every commanded truck
+    junction = ClosedLoopJunction(
+        d1_m=j1.d1_m,
+        d2_m=j1.d2_m,
+        arrival_rate_vph=490.0,
+        v0_mps=25.0,
+        v_cap_mps=29.06,
+        gap_s=1.4,
+        cross_share=1.0 - (334.0**2 + 156.0**2) / 490.0**2,
+    )
+    want = closed_loop_threshold(FuelModel.from_sumo("HBEFA3/PC_G_EU4"), junction)
+    assert j1.optimal_threshold_s == pytest.approx(want.optimal_threshold_s, rel=1e-9)
+    assert j1.case == want.case
+
+
 def test_auto_resolves_into_per_junction_thresholds_and_numbers_win():
     resolved = load_scenario("single-junction", {"duration_s": 600, "threshold_s": "auto"})
     r = resolved.params.threshold_for("J1")
@@ -72,4 +90,38 @@ def test_a_scenario_file_may_ask_for_auto(tmp_path):
     assert load_scenario(path, {"threshold_s": "7"}).params.threshold_for("J1") == 7.0
     path.write_text(text.replace('"auto"', '"soon"'), encoding="utf-8")
     with pytest.raises(ConfigError, match="threshold_s"):
+        load_scenario(path)
+
+
+CARS = {"cav_emission_class": "HBEFA3/PC_G_EU4", "v0_mps": 25, "v_cap_mps": 33, "platoon_gap_s": 1.4}
+
+
+def test_auto_tables_by_platoon_position_and_numbers_win():
+    resolved = load_scenario("single-junction", {**CARS, "d2_m": 5000, "threshold_s_by_size": "auto"})
+    table = resolved.params.threshold_size_for("J1")
+    assert len(table) == resolved.params.max_platoon_size - 1
+    assert table[0] > table[-1] > 0.0  # cars: the chain's drift lowers the later positions' thresholds
+    assert resolved.params.threshold_for("J1") == 10.0  # the single threshold is left alone
+    explicit = load_scenario(
+        "single-junction", {"threshold_s_by_size": "auto", "threshold_s_by_size.J1": "9,8"}
+    )
+    assert explicit.params.threshold_size_for("J1") == (9.0, 8.0)
+    with pytest.raises(ConfigError, match="threshold_s_by_size.J9"):
+        load_scenario("single-junction", {"threshold_s_by_size.J9": "auto"})
+
+
+def test_a_scenario_file_may_give_a_table(tmp_path):
+    from platoonopt.resources import scenarios_dir
+
+    text = (scenarios_dir() / "single-junction.toml").read_text(encoding="utf-8")
+    text = text.replace("threshold_s = 10.0", "threshold_s = 10.0\nthreshold_s_by_size = [30, 20, 12.5]")
+    text = text.replace('od_file = "i210_od.csv"', f'od_file = "{scenarios_dir() / "i210_od.csv"}"')
+    path = tmp_path / "table.toml"
+    path.write_text(text, encoding="utf-8")
+    params = load_scenario(path).params
+    assert params.threshold_size_for("J1") == (30.0, 20.0, 12.5)
+    assert params.as_dict()["threshold_s_by_size"] == "30.0,20.0,12.5"
+    assert params.with_overrides(params.as_dict()) == params  # the table reads back exactly
+    path.write_text(text.replace("[30, 20, 12.5]", "[30, -2]"), encoding="utf-8")
+    with pytest.raises(ConfigError, match="threshold_s_by_size"):
         load_scenario(path)
