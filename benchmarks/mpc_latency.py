@@ -1,7 +1,7 @@
 """MPC latency, OSQP object vs cvxpy-DPP per solve, surrogate fuel gap vs IPOPT, MPC/threshold wall time.
 
-Run: ``python benchmarks/mpc_latency.py [--duration-s 900] [--scenario i210] [--no-sumo]``. Prints
-measurements side by side; nothing here is asserted (timing targets live in benchmarks, not in tests).
+Run: ``python benchmarks/mpc_latency.py [--duration-s 900] [--scenario i210] [--rounds 2] [--no-sumo]``.
+Prints measurements side by side; nothing here is asserted (timing targets live in benchmarks, not in tests).
 """
 
 from __future__ import annotations
@@ -14,8 +14,10 @@ import numpy as np
 from platoonopt.controllers.base import (
     ControlContext,
     DetectionEvent,
+    JoinPlatoon,
     JunctionInfo,
     JunctionPassage,
+    LeavePlatoon,
     Observation,
     ReleaseSpeed,
     SetSpeed,
@@ -37,7 +39,15 @@ def synthetic_latency(duration_s: float = 900.0, headway_s: float = 8.0, seed: i
     departs = np.cumsum(rng.exponential(headway_s, size=int(duration_s / headway_s * 2)))
     departs = departs[departs < duration_s - 120]
     trucks = [
-        dict(id=f"t{i}", branch=("main", "ramp")[i % 2], depart=float(t), pos=-1.0, v=V0_MPS, target=None)
+        dict(
+            id=f"t{i}",
+            branch=("main", "ramp")[i % 2],
+            depart=float(t),
+            pos=-1.0,
+            v=V0_MPS,
+            target=None,
+            pred=None,
+        )
         for i, t in enumerate(departs)
     ]
     ctx = ControlContext(
@@ -73,7 +83,9 @@ def synthetic_latency(duration_s: float = 900.0, headway_s: float = 8.0, seed: i
                 if before < P.d1_m <= t["pos"]:
                     passes.append(JunctionPassage(t["id"], "J1", t["branch"], now))
         states = {
-            t["id"]: VehicleState(t["id"], t["v"], 0.0, "e", "J1", P.d1_m - t["pos"])
+            t["id"]: VehicleState(
+                t["id"], t["v"], 0.0, "e", "J1", P.d1_m - t["pos"], predecessor_id=t["pred"]
+            )
             for t in trucks
             if 0 <= t["pos"] < P.d1_m
         }
@@ -83,6 +95,10 @@ def synthetic_latency(duration_s: float = 900.0, headway_s: float = 8.0, seed: i
                 truck["target"] = cmd.speed_mps
             elif isinstance(cmd, ReleaseSpeed):
                 truck["target"] = None
+            elif isinstance(cmd, JoinPlatoon):  # the links as an executor keeps them
+                truck["pred"] = cmd.leader_id
+            elif isinstance(cmd, LeavePlatoon):
+                truck["pred"] = None
     return ctrl.stats()
 
 
@@ -143,30 +159,41 @@ def surrogate_gap() -> None:
                 )
 
 
-def sumo_wall_ratio(duration_s: float, scenario: str = "single-junction") -> None:
+def sumo_wall_ratio(
+    duration_s: float, scenario: str = "single-junction", rounds: int = 2, seed: int = 0
+) -> None:
+    """Threshold and MPC runs of the same scenario and seed, interleaved ``rounds`` times (the
+    machine's load hits both alike); the ratio is of the median wall times."""
+    from platoonopt.scenario import load_scenario
     from platoonopt.sumo.executor import run
 
     overrides = {"duration_s": duration_s}
-    walls = {}
-    for name in ("threshold", "mpc"):
-        ctrl = MpcController() if name == "mpc" else name
-        start = time.perf_counter()
-        result = run(scenario, ctrl, seed=0, overrides=overrides)
-        walls[name] = time.perf_counter() - start
-        print(
-            f"{name:9s} wall {walls[name]:7.2f} s  total_fuel_g {result.summary['total_fuel_g']:.1f}  "
-            f"platoons {result.summary.get('platoons_formed')}"
-        )
-        if name == "mpc":
-            stats = ctrl.stats()
+    v_min = load_scenario(scenario, overrides).params.v_min_mps
+    walls: dict[str, list[float]] = {"threshold": [], "mpc": []}
+    for _ in range(rounds):
+        for name in ("threshold", "mpc"):
+            ctrl = MpcController(v_min_mps=v_min) if name == "mpc" else name
+            start = time.perf_counter()
+            result = run(scenario, ctrl, seed=seed, overrides=overrides)
+            walls[name].append(time.perf_counter() - start)
             print(
-                f"          decision latency median {stats['latency_ms_median']:.2f} ms, "
-                f"p99 {stats['latency_ms_p99']:.2f} ms; solves {stats['solves']}, "
-                f"failures {stats['failures']}, fallbacks {stats['fallbacks']}"
+                f"{name:9s} wall {walls[name][-1]:7.2f} s  "
+                f"total_fuel_g {result.summary['total_fuel_g']:.1f}  "
+                f"platoons {result.summary.get('platoons_formed')}"
             )
+            if name == "mpc":
+                stats = ctrl.stats()
+                print(
+                    f"          decision latency median {stats['latency_ms_median']:.2f} ms, "
+                    f"p99 {stats['latency_ms_p99']:.2f} ms over {stats['decisions']} decisions; "
+                    f"pairings {stats['pairings']}, plans kept {stats['plans_kept']}, QP solves "
+                    f"{stats['solves']}, profiles kept {stats['profiles_kept']}, "
+                    f"failures {stats['failures']}, fallbacks {stats['fallbacks']}"
+                )
+    ratio = float(np.median(walls["mpc"]) / np.median(walls["threshold"]))
     print(
-        f"wall-time ratio mpc / threshold on {scenario} ({duration_s:g} s): "
-        f"{walls['mpc'] / walls['threshold']:.2f}"
+        f"wall-time ratio mpc / threshold on {scenario} ({duration_s:g} s, seed {seed}, "
+        f"{rounds} rounds): {ratio:.2f}"
     )
 
 
@@ -175,6 +202,7 @@ def main() -> None:
     parser.add_argument("--duration-s", type=float, default=900.0)
     parser.add_argument("--no-sumo", action="store_true", help="skip the closed-loop SUMO runs")
     parser.add_argument("--scenario", default="single-junction", help="scenario of the closed-loop runs")
+    parser.add_argument("--rounds", type=int, default=2, help="interleaved threshold/MPC rounds")
     args = parser.parse_args()
     stats = synthetic_latency(args.duration_s)
     print(
@@ -182,13 +210,13 @@ def main() -> None:
         f"{stats['latency_ms_median']:.2f} ms, p99 {stats['latency_ms_p99']:.2f} ms over "
         f"{stats['decisions']} decisions; "
         f"QP median {stats['qp_ms_median']:.3f} ms; solves {stats['solves']}, failures {stats['failures']}, "
-        f"fallbacks {stats['fallbacks']}"
+        f"fallbacks {stats['fallbacks']}, pairings {stats['pairings']}, plans kept {stats['plans_kept']}"
     )
     osqp_vs_cvxpy()
     surrogate_gap()
     if not args.no_sumo:
         try:
-            sumo_wall_ratio(args.duration_s, args.scenario)
+            sumo_wall_ratio(args.duration_s, args.scenario, args.rounds)
         except Exception as exc:  # report, do not hide: the executor may be mid-change
             print(f"SUMO runs failed: {type(exc).__name__}: {exc}")
 

@@ -1,11 +1,16 @@
 """The optimizing controller: optimal pairing and QP speed profiles, re-planned in a receding horizon.
 
-Every call of :meth:`MpcController.decide` (each control period, which includes every new
-detection) re-plans from the measured states: at each junction, the controlled vehicles inside its
+A plan of a junction is made from the measured states: the controlled vehicles inside its
 coordination zone are paired optimally (:mod:`platoonopt.controllers.pairing`), each vehicle that must
 change its arrival gets a QP speed profile to its planned junction passage
 (:mod:`platoonopt.controllers.qp`), and its first move -- the profile's speed one control period
-ahead -- is commanded. ``JoinPlatoon`` puts each trailing member behind its predecessor in the plan;
+ahead -- is commanded. :meth:`MpcController.decide` (each control period) re-plans a junction when
+something the pairing reads changed -- a detection, a passage off its planned time, a link the
+executor changed, a vehicle leaving the zone -- or a vehicle strayed from its plan by more than
+``replan_tol_m`` / ``replan_tol_mps``; otherwise the plan is kept and followed, a member off its
+profile gets a new QP profile to the same slot, and a member whose slot a re-pairing keeps keeps its
+profile (:mod:`platoonopt.controllers.replan`; ``replan_tol_m=0`` re-plans every period).
+``JoinPlatoon`` puts each trailing member behind its predecessor in the plan;
 a changed plan sends ``LeavePlatoon``/``JoinPlatoon``. A trailing member the pairing lets join late
 (it cannot reach its slot; see ``late_join_s`` in :mod:`~platoonopt.controllers.pairing`) chases at
 V̂f instead of following a QP profile. After the junction every trailing member closes on its
@@ -35,9 +40,9 @@ truck's battery energy, whose pairing also charges each member the join cost of 
 excursion (see ``join_gap_m`` for when members join there).
 
 Fallback. A failed pairing or QP solve hands the vehicle to the paper's threshold rule: a
-:class:`~platoonopt.controllers.threshold.ThresholdController` runs alongside on the same
-observations, and its commands for that vehicle are used. Counters and decision latencies are
-exposed by :meth:`MpcController.stats`.
+:class:`~platoonopt.controllers.threshold.ThresholdController` observes the same observations
+(detections, passages, exits) and steers a vehicle only when it is handed one; its commands for
+that vehicle are used. Counters and decision latencies are exposed by :meth:`MpcController.stats`.
 """
 
 from __future__ import annotations
@@ -49,6 +54,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from platoonopt.controllers.arrivals import ArrivalTabulator
 from platoonopt.controllers.base import (
     Command,
     ControlContext,
@@ -61,7 +67,7 @@ from platoonopt.controllers.base import (
     register_controller,
 )
 from platoonopt.controllers.closing import close_step
-from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits, arrival_table, envelope
+from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits, envelope
 from platoonopt.controllers.pairing import (
     InfeasiblePairing,
     PairingResult,
@@ -70,6 +76,7 @@ from platoonopt.controllers.pairing import (
     solve_pairing,
 )
 from platoonopt.controllers.qp import FuelSurrogate, ProfileLimits, SpeedProfileQP
+from platoonopt.controllers.replan import JunctionPlan, PlanKey, Track
 from platoonopt.controllers.threshold import ThresholdController
 from platoonopt.errors import check_bool, check_range
 from platoonopt.params import BOUNDS, RunParams
@@ -150,6 +157,8 @@ class MpcController:
         hold_s: float = 4.0,
         chase_beyond_platoon: bool = True,
         join_gap_m: float | None = None,
+        replan_tol_m: float = 2.0,
+        replan_tol_mps: float = 0.5,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -166,6 +175,8 @@ class MpcController:
         self.hold_s = check_range("hold_s", hold_s, 0, 60)
         self.chase_beyond_platoon = check_bool("chase_beyond_platoon", chase_beyond_platoon)
         self.late_join_s = check_range("late_join_s", late_join_s, 0, 600)
+        self.replan_tol_m = check_range("replan_tol_m", replan_tol_m, 0, 1000)
+        self.replan_tol_mps = check_range("replan_tol_mps", replan_tol_mps, 0, 100)
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
         self.join_gap_m = None if join_gap_m is None else check_range("join_gap_m", join_gap_m, 0, 1000)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
@@ -186,6 +197,7 @@ class MpcController:
             ManeuverLimits(v_min, context.v_cap_mps, 0.9 * context.accel_mps2, 0.9 * decel, context.v0_mps)
             for decel in dict.fromkeys((self.gentle_decel_mps2, self.planning_decel_mps2))
         )
+        self._tabulators = tuple(ArrivalTabulator(m, fuel) for m in self._maneuvers)
         limits = ProfileLimits(
             v_min, context.v_cap_mps, context.accel_mps2, self.planning_decel_mps2, self.jerk_mps3
         )
@@ -224,20 +236,27 @@ class MpcController:
             self._join_gap_m = ELECTRIC_JOIN_GAP_S * context.v0_mps
         self._closing: dict[str, tuple[str, bool]] = {}  # follower past its junction -> (junction, seen zone)
         self._counts = dict(
-            decisions=0, pairings=0, pairing_failures=0, solves=0, failures=0, fallbacks=0, late_joins=0
+            decisions=0,
+            pairings=0,
+            pairing_failures=0,
+            solves=0,
+            failures=0,
+            fallbacks=0,
+            late_joins=0,
+            plans_kept=0,
+            profiles_kept=0,
         )
+        self._plans: dict[str, JunctionPlan] = {}
         self._latency_s: list[float] = []
         self._qp_s: list[float] = []
 
     def decide(self, observation: Observation) -> Sequence[Command]:
         start = time.perf_counter()
         ctx = self._context()
-        fb_commands = list(self._fallback.decide(observation))
-        for cmd in fb_commands:
-            if isinstance(cmd, JoinPlatoon):
-                self._fb_join[cmd.vehicle_id] = cmd.leader_id
-            elif isinstance(cmd, LeavePlatoon):
-                self._fb_join[cmd.vehicle_id] = None
+        # the fallback rule sees every observation; it steers a vehicle only when handed one
+        self._observation = observation
+        fb_commands = self._fallback.observe(observation)
+        self._note_fallback_links(fb_commands)
         commands: list[Command] = []
         self._sync_links(observation)
         for event in observation.detections:
@@ -259,17 +278,16 @@ class MpcController:
             self._speed_set.discard(vid)
             self._chasing.discard(vid)
             self._qp.forget(vid)
+        zones: dict[str, list[VehicleState]] = {}
+        for s in observation.vehicles.values():
+            if s.junction_id is not None and s.dist_to_junction_m is not None:
+                zones.setdefault(s.junction_id, []).append(s)
         for info in ctx.junctions:
-            zone = sorted(
-                (
-                    s
-                    for s in observation.vehicles.values()
-                    if s.junction_id == info.junction_id and s.dist_to_junction_m is not None
-                ),
-                key=lambda s: s.vehicle_id,
-            )
+            zone = sorted(zones.get(info.junction_id, ()), key=lambda s: s.vehicle_id)
             if zone:
                 self._plan_junction(info.junction_id, zone, observation, fb_commands, commands)
+            else:
+                self._plans.pop(info.junction_id, None)
         for vid in sorted(self._closing):
             self._close(vid, observation, commands)
         for vid in sorted(self._speed_set - set(self._closing)):
@@ -352,15 +370,27 @@ class MpcController:
     def _plan_junction(
         self, jid: str, zone: list[VehicleState], obs: Observation, fb: list[Command], out: list[Command]
     ) -> None:
-        """Pair the vehicles in ``jid``'s coordination zone and command each planned member."""
-        vehicles, tables = self._pairing_vehicles(jid, zone, obs)
+        """Keep ``jid``'s plan if it holds, else pair its zone's vehicles and command each planned member."""
+        anchor = self._anchor(jid, obs)
+        key = self._plan_key(zone, anchor)
+        previous = self._kept_plan(jid, key, zone, obs)
+        if previous is not None:
+            self._counts["plans_kept"] += 1
+            self._follow_plan(previous, zone, jid, obs.time_s, out)
+            # the links as they are after this period's commands (a deferred join made now)
+            self._plans[jid] = dataclasses.replace(previous, key=self._plan_key(zone, anchor))
+            return
+        previous = self._plans.get(jid)
+        vehicles, tables = self._pairing_vehicles(jid, zone, obs, anchor)
         plan = self._solve_pairing(jid, vehicles, obs.time_s)
         if plan is None:
             self._counts["pairing_failures"] += 1
             for s in zone:
                 self._use_fallback(s.vehicle_id, jid, fb, out)
+            self._plans.pop(jid, None)
             return
         states = {s.vehicle_id: s for s in zone}
+        tracks: dict[str, Track | None] = {}
         for platoon in plan.platoons:
             for k, vid in enumerate(platoon.vehicle_ids):
                 if k == 0 and platoon.anchored:
@@ -368,19 +398,94 @@ class MpcController:
                 pred = platoon.vehicle_ids[k - 1] if k > 0 else None
                 duration = tables[vid].clip(platoon.arrival_s[k] - obs.time_s)
                 member = _Member(vid, pred, states[vid], tables[vid], duration, platoon.lag_s(k) > 0)
-                self._command_member(member, k == 0, jid, fb, out)
+                tracks[vid] = self._command_member(member, k == 0, jid, obs.time_s, previous, fb, out)
+        reusable = all(t is not None for t in tracks.values())
+        self._plans[jid] = JunctionPlan(
+            self._plan_key(zone, anchor),
+            obs.time_s,
+            {vid: t for vid, t in tracks.items() if t is not None},
+            reusable,
+        )
+
+    def _kept_plan(
+        self, jid: str, key: PlanKey, zone: list[VehicleState], obs: Observation
+    ) -> JunctionPlan | None:
+        """``jid``'s previous plan if it still holds (vehicles that passed on time dropped from it,
+        members off their profiles re-solved to the same slot); ``None``: re-plan the junction."""
+        previous = self._plans.get(jid)
+        if previous is None:
+            return None
+        ctx = self._context()
+        passed = {p.vehicle_id: p.time_s for p in obs.passages if p.junction_id == jid}
+        tol_s = max(self.replan_tol_m / ctx.v0_mps, self._settings[jid].step_s)
+        plan = previous.after_leaving(set(key.vehicle_ids), passed, key.anchor, tol_s)
+        if plan is None or not plan.matches(key, self.replan_tol_m, self.replan_tol_mps):
+            return None
+        return plan.refreshed(
+            zone,
+            obs.time_s,
+            (self.replan_tol_m, self.replan_tol_mps),
+            self.hold_s,
+            ctx.v_cap_mps,
+            self._resolve,
+        )
+
+    def _resolve(self, state: VehicleState, track: Track, dist_m: float, speed_mps: float) -> Track | None:
+        """A new QP profile to ``track``'s slot from the measured state (``None``: no profile)."""
+        ctx = self._context()
+        now_s = self._observation.time_s
+        self._counts["solves"] += 1
+        profile = self._qp.solve(dist_m, track.arrival_s - now_s, speed_mps, ctx.v0_mps, state.vehicle_id)
+        self._qp_s.append(profile.solve_time_s)
+        if not profile.ok:
+            return None
+        return Track("profile", now_s, dist_m, speed_mps, track.arrival_s, track.predecessor_id, profile)
+
+    def _follow_plan(
+        self, plan: JunctionPlan, zone: list[VehicleState], jid: str, now_s: float, out: list[Command]
+    ) -> None:
+        """Command every member of a plan that still holds as the plan says (no pairing, no QP)."""
+        ctx = self._context()
+        states = {s.vehicle_id: s for s in zone}
+        for vid, track in plan.tracks.items():
+            if track.kind == "chase":
+                out.append(SetSpeed(vid, ctx.v_cap_mps))
+            elif track.kind == "profile" and track.arrival_s - now_s >= self.hold_s:
+                speed = track.speed_command_mps(now_s, ctx.control_period_s)
+                out.append(SetSpeed(vid, float(min(max(speed, 0.0), ctx.v_cap_mps))))
+                if vid in self._deferred and vid in states:  # a deferred join: is it in place now?
+                    self._link(vid, track.predecessor_id, states[vid], jid, out)
+            else:
+                continue
+            self._speed_set.add(vid)
+
+    def _anchor(self, jid: str, obs: Observation) -> tuple[_Passed, int] | None:
+        """The last vehicle past ``jid`` while it can still be joined, and the members ahead of it."""
+        last = self._passed.get(jid)
+        if last is None or obs.time_s - last.time_s > self.anchor_window_s:
+            return None
+        return last, _members_ahead(last.vehicle_id, obs, self.max_platoon_size)
+
+    def _plan_key(self, zone: list[VehicleState], anchor: tuple[_Passed, int] | None) -> PlanKey:
+        return PlanKey(
+            tuple(s.vehicle_id for s in zone),
+            (anchor[0].vehicle_id, anchor[0].time_s, anchor[1]) if anchor is not None else None,
+            tuple(self._joined.get(s.vehicle_id) for s in zone),
+        )
 
     def _pairing_vehicles(
-        self, jid: str, zone: list[VehicleState], obs: Observation
+        self, jid: str, zone: list[VehicleState], obs: Observation, anchor: tuple[_Passed, int] | None
     ) -> tuple[list[PairingVehicle], dict[str, ArrivalTable]]:
         """The pairing's vehicles (the last one past the junction first, as anchor) and their tables."""
         ctx = self._context()
         now_s = obs.time_s
         vehicles, tables = [], {}
         d1_m = ctx.junction(jid).d1_m
-        for s in zone:
-            dist, speed = max(s.dist_to_junction_m, 0.0), min(max(s.speed_mps, 0.0), ctx.v_cap_mps)
-            table = envelope(*(arrival_table(dist, speed, m, self._fuel) for m in self._maneuvers))
+        dists = [max(s.dist_to_junction_m, 0.0) for s in zone]
+        speeds = [min(max(s.speed_mps, 0.0), ctx.v_cap_mps) for s in zone]
+        families = [tab.tables(dists, speeds) for tab in self._tabulators]
+        for i, s in enumerate(zone):
+            table = envelope(*(f[i] for f in families))
             tables[s.vehicle_id] = table
             vehicles.append(
                 PairingVehicle(
@@ -393,9 +498,8 @@ class MpcController:
                     ),
                 )
             )
-        last = self._passed.get(jid)
-        if last is not None and now_s - last.time_s <= self.anchor_window_s:
-            ahead = _members_ahead(last.vehicle_id, obs, self.max_platoon_size)
+        if anchor is not None:
+            last, ahead = anchor
             vehicles.insert(0, PairingVehicle(last.vehicle_id, None, last.route_edges, last.time_s, ahead))
         return vehicles, tables
 
@@ -414,16 +518,30 @@ class MpcController:
             return None
 
     def _command_member(
-        self, member: _Member, leads: bool, jid: str, fb: list[Command], out: list[Command]
-    ) -> None:
-        """Release, chase, hold or re-plan one planned member (``leads``: first of its platoon)."""
+        self,
+        member: _Member,
+        leads: bool,
+        jid: str,
+        now_s: float,
+        previous: JunctionPlan | None,
+        fb: list[Command],
+        out: list[Command],
+    ) -> Track | None:
+        """Release, chase, hold or re-plan one planned member (``leads``: first of its platoon).
+
+        A member that keeps its slot of the ``previous`` plan and still follows its profile keeps
+        the profile (no QP). Returns what the member is expected to do from now (``None``: handed
+        to the fallback rule).
+        """
         ctx = self._context()
         vid, pred, state = member.vehicle_id, member.predecessor_id, member.state
+        dist_m = max(state.dist_to_junction_m, 0.0)
+        arrival_s = now_s + member.duration_s
         at_v0 = abs(state.speed_mps - ctx.v0_mps) < 0.1
         if leads and at_v0 and abs(member.duration_s - member.table.baseline_duration_s) < 0.5:
             self._release(vid, out)  # leading at V0 and on time: no control
             self._set_membership(vid, None, jid, out)
-            return
+            return Track("cruise", now_s, dist_m, state.speed_mps, arrival_s, None)
         # A member that cannot reach its slot chases and closes after the junction; once chasing it
         # keeps chasing behind the same predecessor (re-planning a chaser from V̂f would flip between
         # a chase and a slot it only just reaches).
@@ -434,23 +552,45 @@ class MpcController:
             out.append(SetSpeed(vid, ctx.v_cap_mps))
             self._speed_set.add(vid)
             self._set_membership(vid, pred, jid, out)
-            return
+            speed = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
+            return Track(
+                "chase",
+                now_s,
+                dist_m,
+                speed,
+                arrival_s,
+                pred,
+                target_mps=ctx.v_cap_mps,
+                accel_mps2=ctx.accel_mps2,
+            )
         self._chasing.discard(vid)
         if member.duration_s < self.hold_s and vid in self._speed_set:
-            return  # the last seconds before the junction: hold the command in force
+            return Track("hold", now_s, dist_m, state.speed_mps, arrival_s, pred)  # hold the command in force
+        tol = (self._settings[jid].step_s, self.replan_tol_m, self.replan_tol_mps)
+        same = previous.kept_track(state, pred, arrival_s, now_s, tol) if previous is not None else None
+        if same is not None:
+            self._counts["profiles_kept"] += 1
+            speed = min(max(same.speed_command_mps(now_s, ctx.control_period_s), 0.0), ctx.v_cap_mps)
+            out.append(SetSpeed(vid, float(speed)))
+            self._speed_set.add(vid)
+            self._link(vid, pred, state, jid, out)
+            return same
         self._counts["solves"] += 1
         speed_now = min(max(state.speed_mps, 0.0), ctx.v_cap_mps)
-        profile = self._qp.solve(
-            max(state.dist_to_junction_m, 0.0), member.duration_s, speed_now, ctx.v0_mps, vid
-        )
+        profile = self._qp.solve(dist_m, member.duration_s, speed_now, ctx.v0_mps, vid)
         self._qp_s.append(profile.solve_time_s)
         if not profile.ok:
             self._counts["failures"] += 1
             self._use_fallback(vid, jid, fb, out)
-            return
+            return None
         speed = min(max(profile.speed_at(ctx.control_period_s), 0.0), ctx.v_cap_mps)
         out.append(SetSpeed(vid, float(speed)))
         self._speed_set.add(vid)
+        self._link(vid, pred, state, jid, out)
+        return Track("profile", now_s, dist_m, speed_now, arrival_s, pred, profile)
+
+    def _link(self, vid: str, pred: str | None, state: VehicleState, jid: str, out: list[Command]) -> None:
+        """Link a QP member to its planned predecessor, or defer the join until it is in place."""
         near = state.leader_id == pred and (state.leader_gap_m or 0.0) <= (self._join_gap_m or 0.0)
         if pred is None or self._join_gap_m is None or self._joined.get(vid) == pred or near:
             self._set_membership(vid, pred, jid, out)
@@ -460,7 +600,9 @@ class MpcController:
 
     def _use_fallback(self, vid: str, jid: str, fb: list[Command], out: list[Command]) -> None:
         self._counts["fallbacks"] += 1
-        mine = [c for c in fb if isinstance(c, SetSpeed | ReleaseSpeed) and c.vehicle_id == vid]
+        steered = self._fallback.steer(vid, self._observation)
+        self._note_fallback_links(steered)
+        mine = [c for c in fb + steered if isinstance(c, SetSpeed | ReleaseSpeed) and c.vehicle_id == vid]
         if mine:
             out.extend(mine)
             if isinstance(mine[-1], SetSpeed):
@@ -470,6 +612,13 @@ class MpcController:
         else:
             self._release(vid, out)
         self._set_membership(vid, self._fb_join.get(vid), jid, out)
+
+    def _note_fallback_links(self, commands: list[Command]) -> None:
+        for cmd in commands:
+            if isinstance(cmd, JoinPlatoon):
+                self._fb_join[cmd.vehicle_id] = cmd.leader_id
+            elif isinstance(cmd, LeavePlatoon):
+                self._fb_join[cmd.vehicle_id] = None
 
     def _release(self, vid: str, out: list[Command]) -> None:
         if vid in self._speed_set:

@@ -338,6 +338,12 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
     ``best[j][t]``: least cost of placing vehicles 0..j-1 with vehicle j-1 passing at grid time t.
     A block j..j+m-1 with leader at t puts member k at t + k·gap_steps; it may follow a placement
     of 0..j-1 whose last passage is at or before t (prefix minimum of ``best[j]``).
+
+    The blocks are grown one vehicle at a time: when vehicle i is placed, each open block (led by
+    an earlier vehicle, i its last member) holds two rows by i's passage time, the prefix cost
+    before its leader and the block's cost so far, so every block ending at i is priced by a few
+    whole-array operations. A block that is infinite everywhere stays so as it grows, and is
+    dropped. Ties go to the block with the earliest leader, as in a scan over leaders in order.
     """
     n, g = grid.single.shape
     gs = grid.gap_steps
@@ -345,41 +351,53 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
     size_at = np.zeros((n + 1, g), dtype=int)
     lead_at = np.zeros((n + 1, g), dtype=int)
     prefix_arg = np.zeros((n + 1, g), dtype=int)
-    for j in range(n):
-        if j == 0:
+    cols = np.arange(g)
+    # open blocks, earliest leader first: prefix cost, block cost, members after the leader, size cap
+    avail_k = np.empty((0, g))
+    block_k = np.empty((0, g))
+    ks = np.empty(0, dtype=int)
+    room = np.empty(0, dtype=int)
+    for i in range(n):
+        if i == 0:
             avail = np.zeros(g)
         else:
-            running = np.minimum.accumulate(best[j])
-            avail = running
-            idx = np.where(best[j] == running, np.arange(g), 0)
-            prefix_arg[j] = np.maximum.accumulate(idx)
-        if not np.isfinite(avail).any():
-            continue
-        block = np.zeros(g)
-        for m in range(1, max_platoon_size - int(grid.ahead[j]) + 1):
-            i = j + m - 1
-            if i >= n:
-                break
-            shift = (m - 1) * gs
-            if shift >= g:
-                break
-            if m == 1:
-                block = grid.single[j].copy()
-                lead_block = grid.lead[j].copy()
-            else:
-                add = np.full(g, np.inf)
-                add[: g - shift] = grid.member[i, shift:]
-                lead_block = lead_block + add + _follow(grid, i, m == 2 and grid.ahead[j] == 0)
-                block = lead_block
-            total = avail + block
-            cand = total[: g - shift]
-            target = best[j + m, shift:]
-            better = cand < target
-            if better.any():
-                pos = np.flatnonzero(better)
-                best[j + m, pos + shift] = cand[pos]
-                size_at[j + m, pos + shift] = m
-                lead_at[j + m, pos + shift] = pos
+            avail = np.minimum.accumulate(best[i])
+            idx = np.where(best[i] == avail, cols, 0)
+            prefix_arg[i] = np.maximum.accumulate(idx)
+        # every open block grows by vehicle i, gs grid steps behind its previous last member
+        grow = ks + 2 <= room
+        avail_k, block_k, ks, room = avail_k[grow], block_k[grow], ks[grow] + 1, room[grow]
+        block_cost = avail_k
+        if len(ks):
+            avail_k = _shifted(avail_k, gs)
+            follow = np.full(len(ks), grid.follow[i])
+            if grid.first_follow is not None:  # a platoon's first follower also earns its leader's saving
+                follow[(ks == 1) & (room == max_platoon_size)] = grid.first_follow[i]
+            block_k = _shifted(block_k, gs) + grid.member[i] + follow[:, None]
+            block_cost = avail_k + block_k
+            live = np.isfinite(block_cost).any(axis=1)
+            if not live.all():
+                avail_k, block_k, ks, room = avail_k[live], block_k[live], ks[live], room[live]
+                block_cost = block_cost[live]
+        # candidates for best[i + 1]: the blocks ending at i (earliest leader first), then i alone
+        single = avail + grid.single[i] if grid.ahead[i] < max_platoon_size else np.full(g, np.inf)
+        if len(ks):
+            cand = np.concatenate([block_cost, single[None, :]])
+            pick = np.argmin(cand, axis=0)
+            value = cand[pick, cols]
+            k = np.append(ks, 0)[pick]
+        else:
+            value, k = single, np.zeros(g, dtype=int)
+        found = np.isfinite(value)
+        best[i + 1] = value
+        size_at[i + 1] = np.where(found, k + 1, 0)
+        lead_at[i + 1] = np.where(found, cols - k * gs, 0)
+        # i opens a block of its own (led by i), if it may have followers
+        cap = max_platoon_size - int(grid.ahead[i])
+        if cap >= 2:
+            avail_k = np.concatenate([avail_k, avail[None, :]])
+            block_k = np.concatenate([block_k, grid.lead[i][None, :]])
+            ks, room = np.append(ks, 0), np.append(room, cap)
     if not np.isfinite(best[n]).any():
         raise InfeasiblePairing(f"no FIFO-feasible plan for {n} vehicles")
     blocks: list[tuple[int, int, int]] = []
@@ -391,6 +409,15 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
         if j > 0:
             t = int(prefix_arg[j, lead_t])
     return blocks[::-1]
+
+
+def _shifted(rows: np.ndarray, steps: int) -> np.ndarray:
+    """``rows`` moved ``steps`` grid steps later (+inf where nothing moves in)."""
+    if steps == 0:
+        return rows
+    out = np.full(rows.shape, np.inf)
+    out[:, steps:] = rows[:, :-steps]
+    return out
 
 
 def solve_pairing(

@@ -1,0 +1,198 @@
+"""Arrival tables in microseconds: :func:`~platoonopt.controllers.maneuver.arrival_table` with the
+fuel integrals that do not depend on the vehicle's state computed once.
+
+Every phase of an arrival maneuver is a ramp at one of two accelerations (``accel_mps2`` up,
+``-decel_mps2`` down) or a cruise at a grid speed. The fuel of a ramp from v1 to v2 at acceleration a
+is ∫ rate(v, a)/a dv over [v1, v2] = G_a(v2) − G_a(v1), with G_a an antiderivative in speed. So
+:class:`ArrivalTabulator` tabulates G_a at the cruise-speed grid (once, at construction) and the
+cruise rate there, and a table for a measured (distance, speed) needs G_a only at the start speed: one
+call of the fuel model on a few dozen points instead of three calls on thousands.
+
+The integral over each grid interval uses the same 8-point Gauss-Legendre rule in speed that
+``arrival_table`` applies to a whole ramp (the two are the same formula: v = v1 + a·t maps the time
+nodes onto the speed nodes), so both are exact for the fuel polynomial and agree to rounding wherever
+neither SUMO's clamp at zero nor its coasting cut falls inside a ramp; where one does, the piecewise
+rule here is the finer quadrature. The fuel model (any :class:`~platoonopt.consumption.CostModel`)
+is used only through ``cost_rate_milli_s(v, a)``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits
+from platoonopt.errors import check_range
+
+_GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
+
+
+class ArrivalTabulator:
+    """Arrival tables of one :class:`ManeuverLimits` and fuel model, as ``arrival_table`` builds them.
+
+    ``table(dist_m, speed_mps)`` returns the same :class:`ArrivalTable` as
+    ``arrival_table(dist_m, speed_mps, limits, fuel_model, n_speeds)``: the same cruise speeds,
+    durations and baseline, fuel equal to within the quadrature's rounding (see the module docstring).
+    """
+
+    def __init__(self, limits: ManeuverLimits, fuel_model: object, n_speeds: int = 241) -> None:
+        self.limits, self.fuel_model = limits, fuel_model
+        self._accels = np.array([limits.accel_mps2, -limits.decel_mps2])
+        knots = np.linspace(
+            limits.v_min_mps, limits.v_cap_mps, int(check_range("n_speeds", n_speeds, 2, None))
+        )
+        self._knots = knots
+        # G_a at the knots: cumulative integrals from v_min, one row per acceleration
+        seg = self._integral_g(knots[None, :-1], knots[None, 1:], self._accels[:, None])
+        self._g_knots = np.concatenate([np.zeros((2, 1)), np.cumsum(seg, axis=1)], axis=1)
+        ve = limits.v_end_mps
+        self._speeds = np.unique(np.concatenate([knots, [ve]]))
+        self._g_speeds = self._g_at(self._speeds)
+        self._g_end = self._g_at(np.array([ve]))[:, 0]
+        rate = fuel_model.cost_rate_milli_s(self._speeds, np.zeros_like(self._speeds))  # type: ignore[attr-defined]
+        self._cruise_rate = np.asarray(rate, dtype=float)
+        self._base = int(np.flatnonzero(self._speeds == ve)[0])
+
+    def _integral_g(self, v_from: np.ndarray, v_to: np.ndarray, accel: np.ndarray) -> np.ndarray:
+        """∫ rate(v, a)/a dv over [v_from, v_to] in g (broadcast), by 8-point Gauss-Legendre."""
+        v_from, v_to, accel = np.broadcast_arrays(v_from, v_to, accel)
+        half = 0.5 * (v_to - v_from)
+        v = v_from[..., None] + half[..., None] * (_GL_NODES + 1.0)
+        a = np.broadcast_to(accel[..., None], v.shape)
+        rate = self.fuel_model.cost_rate_milli_s(np.maximum(v, 0.0), a)  # type: ignore[attr-defined]
+        return half / accel * np.sum(_GL_WEIGHTS * rate, axis=-1) / 1000.0
+
+    def _nearest_knot(self, v_mps: np.ndarray) -> np.ndarray:
+        knots = self._knots
+        return np.clip(np.rint((v_mps - knots[0]) / (knots[1] - knots[0])).astype(int), 0, len(knots) - 1)
+
+    def _g_at(self, v_mps: np.ndarray) -> np.ndarray:
+        """G_a at speeds ``v_mps`` (any, also outside the grid): shape (2, len), rows accel and decel."""
+        k = self._nearest_knot(v_mps)
+        rest = self._integral_g(self._knots[None, k], v_mps[None, :], self._accels[:, None])
+        return self._g_knots[:, k] + rest
+
+    def _g_and_cruise(self, points: np.ndarray, cruise_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """G_a at ``points`` ((2, n): accel, decel) and the cruise rate at ``cruise_points``, in one
+        call of the fuel model."""
+        k = self._nearest_knot(points)
+        v_from = np.broadcast_to(self._knots[k], (2, len(points)))
+        accel = np.broadcast_to(self._accels[:, None], v_from.shape)
+        half = 0.5 * (points - v_from)
+        v = v_from[..., None] + half[..., None] * (_GL_NODES + 1.0)
+        a = np.broadcast_to(accel[..., None], v.shape)
+        flat_v = np.concatenate([np.maximum(v, 0.0).ravel(), cruise_points])
+        flat_a = np.concatenate([a.ravel(), np.zeros(len(cruise_points))])
+        rate = np.asarray(self.fuel_model.cost_rate_milli_s(flat_v, flat_a), dtype=float)  # type: ignore[attr-defined]
+        n_gl = v.size
+        rest = half / accel * np.sum(_GL_WEIGHTS * rate[:n_gl].reshape(v.shape), axis=-1) / 1000.0
+        return self._g_knots[:, k] + rest, rate[n_gl:]
+
+    def table(self, dist_m: float, speed_mps: float) -> ArrivalTable:
+        """The arrival table of a vehicle ``dist_m`` before its junction at ``speed_mps``."""
+        return self.tables([dist_m], [speed_mps])[0]
+
+    def tables(self, dists_m: Sequence[float], speeds_mps: Sequence[float]) -> list[ArrivalTable]:
+        """The arrival tables of several vehicles, computed together (one call of the fuel model).
+
+        Row i holds the grid speeds and its own start speed (clipped to the grid's range, dropped
+        if already on the grid); sorting by duration with ties in increasing speed gives the order
+        ``arrival_table`` has (its speeds are sorted and unique, then stably sorted by duration).
+        """
+        lim = self.limits
+        dist = np.asarray(dists_m, dtype=float)
+        vs = np.asarray(speeds_mps, dtype=float)
+        if dist.shape != vs.shape or dist.ndim != 1:
+            raise ValueError("dists_m and speeds_mps must be sequences of the same length")
+        for name, values in (("dist_m", dist), ("speed_mps", vs)):
+            if not np.all(values >= 0):  # also catches NaN
+                check_range(name, float(values[~(values >= 0)][0]), 0, None)
+        n, m = len(vs), len(self._speeds)
+        if not n:
+            return []
+        vs_c = np.clip(vs, lim.v_min_mps, lim.v_cap_mps)
+        # each row: the grid speeds with vs_c inserted in order (a duplicate of a grid speed is dropped)
+        at = np.searchsorted(self._speeds, vs_c)
+        dup = self._speeds[np.minimum(at, m - 1)] == vs_c
+        j = np.arange(m + 1)[None, :]
+        pos = at[:, None]
+        take = np.where(j < pos, j, np.where(j == pos, m, j - 1))
+        extra = take == m
+
+        def row_values(grid_values: np.ndarray, own: np.ndarray) -> np.ndarray:
+            values = np.empty((n, m + 1))
+            values[:, :m], values[:, m] = grid_values, own
+            return np.take_along_axis(values, take, axis=1)
+
+        speeds = row_values(self._speeds, vs_c)
+        ve, col = lim.v_end_mps, vs[:, None]
+        up1 = speeds >= col
+        t1 = (speeds - col) / np.where(up1, lim.accel_mps2, -lim.decel_mps2)
+        s1 = 0.5 * (col + speeds) * t1
+        up3 = ve >= speeds
+        t3 = (ve - speeds) / np.where(up3, lim.accel_mps2, -lim.decel_mps2)
+        s3 = 0.5 * (speeds + ve) * t3
+        s2 = dist[:, None] - s1 - s3
+        ok = s2 >= -1e-9
+        ok &= ~(extra & dup[:, None])
+        counts = ok.sum(axis=1)
+        # too close to change speed fully (no row option fits): ramp towards V0 for the distance left
+        close = np.flatnonzero(counts == 0)
+        up_c = ve >= vs[close]
+        accel_c = np.where(up_c, lim.accel_mps2, -lim.decel_mps2)
+        v_arrive = np.sqrt(np.maximum(vs[close] ** 2 + 2.0 * accel_c * dist[close], 0.0))
+        g, rate_c = self._g_and_cruise(np.concatenate([vs, vs_c, v_arrive]), vs_c)
+        g_vs, g_vsc, g_arrive = g[:, :n], g[:, n : 2 * n], g[:, 2 * n :]
+        g_up = row_values(self._g_speeds[0], g_vsc[0])
+        g_down = row_values(self._g_speeds[1], g_vsc[1])
+        cruise = row_values(self._cruise_rate, rate_c)
+        f1 = np.where(up1, g_up - g_vs[0][:, None], g_down - g_vs[1][:, None])
+        f3 = np.where(up3, self._g_end[0] - g_up, self._g_end[1] - g_down)
+        t2 = np.maximum(s2, 0.0) / speeds
+        duration = t1 + t2 + t3
+        fuel = f1 + f3 + t2 * cruise / 1000.0
+        order = np.argsort(np.where(ok, duration, np.inf), axis=1, kind="stable")
+        d_sorted = np.take_along_axis(duration, order, axis=1)
+        f_sorted = np.take_along_axis(fuel, order, axis=1)
+        v_sorted = np.take_along_axis(speeds, order, axis=1)
+        # ve is on the grid: each row's baseline is that grid column (moved by vs_c if inserted before it)
+        base = self._base + (at <= self._base)
+        out: list[ArrivalTable | None] = [
+            ArrivalTable(
+                duration_s=d_sorted[i, : counts[i]],
+                fuel_g=f_sorted[i, : counts[i]],
+                cruise_speed_mps=v_sorted[i, : counts[i]],
+                baseline_duration_s=float(duration[i, base[i]]),
+                baseline_fuel_g=float(fuel[i, base[i]]),
+            )
+            if counts[i]
+            else None
+            for i in range(n)
+        ]
+        for c, i in enumerate(close):
+            out[i] = self._single_option(
+                float(dist[i]),
+                float(vs[i]),
+                float(accel_c[c]),
+                float(v_arrive[c]),
+                g_vs[:, i],
+                g_arrive[:, c],
+            )
+        return out  # type: ignore[return-value]
+
+    @staticmethod
+    def _single_option(
+        dist_m: float, vs: float, accel: float, v_arrive: float, g_start: np.ndarray, g_arrive: np.ndarray
+    ) -> ArrivalTable:
+        """The one maneuver of a vehicle too close to change speed fully (``arrival_table``'s)."""
+        duration = (v_arrive - vs) / accel if v_arrive != vs else dist_m / max(vs, 1e-9)
+        row = 0 if accel > 0 else 1
+        fuel = float(g_arrive[row] - g_start[row])
+        return ArrivalTable(
+            duration_s=np.array([duration]),
+            fuel_g=np.array([fuel]),
+            cruise_speed_mps=np.array([v_arrive]),
+            baseline_duration_s=float(duration),
+            baseline_fuel_g=fuel,
+        )
