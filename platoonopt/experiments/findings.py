@@ -59,8 +59,10 @@ def fig3_analytic(table: pd.DataFrame, params: RunParams, thresholds_s: np.ndarr
     (:func:`platoonopt.analysis.threshold.expected_cost_g`, which extends the paper's eq.
     ``Eq:final_fuel_consumption`` from one pair to platoons), N and the arrival rate taken from the
     uncoordinated runs (vehicles per run and per hour). Columns ``d2_m, threshold_s,
-    predicted_change_g, optimal_threshold_s, arrival_rate_vph``.
+    predicted_change_g, optimal_threshold_s, arrival_rate_vph, closed_loop_threshold_s`` (the last:
+    :func:`platoonopt.analysis.closed_loop.closed_loop_threshold` at that rate, the toolkit's answer).
     """
+    from platoonopt.analysis.closed_loop import ClosedLoopJunction, closed_loop_threshold
     from platoonopt.analysis.threshold import expected_cost_g, optimal_threshold
     from platoonopt.fuel import FuelModel
 
@@ -68,9 +70,7 @@ def fig3_analytic(table: pd.DataFrame, params: RunParams, thresholds_s: np.ndarr
     ref = ok_runs(table)
     ref = ref[np.isclose(ref[THRESHOLD_S].astype(float), 0.0)]
     if ref.empty or "vehicles" not in ref.columns:
-        return pd.DataFrame(
-            columns=["d2_m", THRESHOLD_S, "predicted_change_g", "optimal_threshold_s", "arrival_rate_vph"]
-        )
+        return pd.DataFrame(columns=_FIG3_COLUMNS)
     n_vehicles = float(ref["vehicles"].mean())
     rate_vph = n_vehicles / params.duration_s * 3600.0
     kw: dict[str, Any] = dict(
@@ -83,12 +83,24 @@ def fig3_analytic(table: pd.DataFrame, params: RunParams, thresholds_s: np.ndarr
     for d2 in sorted(ok_runs(table)["d2_m"].unique()):
         args = (fuel, params.d1_m, float(d2), params.v0_mps, params.v_cap_mps, params.eta)
         best = optimal_threshold(*args, arrival_rate_vph=rate_vph, **kw)
+        junction = ClosedLoopJunction.from_params(
+            params, d1_m=params.d1_m, d2_m=float(d2), arrival_rate_vph=rate_vph
+        )
+        closed = closed_loop_threshold(fuel, junction).optimal_threshold_s
         for r in thresholds_s:
             cost = expected_cost_g(float(r), *args, rate_vph, **kw) if r > 0 else 0.0
-            rows.append((float(d2), float(r), n_vehicles * cost, best.optimal_threshold_s, rate_vph))
-    return pd.DataFrame(
-        rows, columns=["d2_m", THRESHOLD_S, "predicted_change_g", "optimal_threshold_s", "arrival_rate_vph"]
-    )
+            rows.append((float(d2), float(r), n_vehicles * cost, best.optimal_threshold_s, rate_vph, closed))
+    return pd.DataFrame(rows, columns=_FIG3_COLUMNS)
+
+
+_FIG3_COLUMNS = [
+    "d2_m",
+    THRESHOLD_S,
+    "predicted_change_g",
+    "optimal_threshold_s",
+    "arrival_rate_vph",
+    "closed_loop_threshold_s",
+]
 
 
 def fig3(table: pd.DataFrame, params: RunParams | None = None) -> list[Finding]:
@@ -152,7 +164,25 @@ def _fig3_vs_analytic(fig: str, data: pd.DataFrame, means: pd.DataFrame, params:
     )
     seeds = min((n for _, _, n in consistent), default=0)
     out = [Finding(fig, claim, ours, verdict, DIFFERENCE_TEST + " per (D2, r)", seeds)]
-    return [*out, _fig3_optimum(fig, means, model, grid)]
+    return [
+        *out,
+        _fig3_optimum(
+            fig,
+            means,
+            model,
+            grid,
+            "optimal_threshold_s",
+            "the optimal threshold can be calculated from eq. ΔTC",
+        ),
+        _fig3_optimum(
+            fig,
+            means,
+            model,
+            grid,
+            "closed_loop_threshold_s",
+            "(platoonopt) the closed-loop model's threshold is the simulated optimum",
+        ),
+    ]
 
 
 def _consistent_in_d2(change: pd.DataFrame, model: pd.DataFrame, d2: float) -> tuple[str, str, int]:
@@ -175,12 +205,15 @@ def _consistent_in_d2(change: pd.DataFrame, model: pd.DataFrame, d2: float) -> t
     return combine_verdicts(cells), text, min(seeds, default=0)
 
 
-def _fig3_optimum(fig: str, means: pd.DataFrame, model: pd.DataFrame, grid: np.ndarray) -> Finding:
+def _fig3_optimum(
+    fig: str, means: pd.DataFrame, model: pd.DataFrame, grid: np.ndarray, column: str, claim: str
+) -> Finding:
+    """Whether the model's optimum (``column`` of ``model``) is within one grid step of the simulated one."""
     step = float(np.min(np.diff(grid))) if len(grid) > 1 else math.inf
     texts, hits = [], 0
     for d2, part in means.groupby("d2_m"):
         sim_opt = float(part[THRESHOLD_S].iloc[int(np.argmin(part["mean"].to_numpy()))])
-        ana = float(model[model["d2_m"] == d2]["optimal_threshold_s"].iloc[0])
+        ana = float(model[model["d2_m"] == d2][column].iloc[0])
         ana_on_grid = float(np.clip(ana, grid.min(), grid.max()))
         hit = abs(sim_opt - ana_on_grid) <= step + 1e-9
         hits += hit
@@ -188,7 +221,7 @@ def _fig3_optimum(fig: str, means: pd.DataFrame, model: pd.DataFrame, grid: np.n
     n = means["d2_m"].nunique()
     return Finding(
         fig,
-        "the optimal threshold can be calculated from eq. ΔTC",
+        claim,
         "; ".join(texts) + f" (within one grid step of {step:g} s in {hits} of {n})",
         "yes" if hits == n else "partly" if hits else "no",
         ARGMIN_TEST + " against the analytic optimum",

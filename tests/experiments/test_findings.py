@@ -94,6 +94,18 @@ def test_fig3_consistency_with_eq_dtc_is_judged_within_each_d2(fig3_params):
     assert found.verdict == "partly" and "D2 = 500 m: model's sign in 0 of 2" in found.ours
 
 
+def test_fig3_closed_loop_optimum_both_ways(fig3_params):
+    claim = "(platoonopt) the closed-loop model's threshold is the simulated optimum"
+    # Fuel falls with the threshold at every D2: the simulated optimum is the grid top, where the
+    # closed-loop threshold of heavy trucks (D1/V0, "always") is clipped.
+    falling = fig3_table(lambda d2: -4.0, (500, 5000), (0, 10, 20))
+    assert by_claim(fig3(falling, fig3_params), claim).verdict == "yes"
+    # Fuel rises with the threshold: the optimum is r = 0, two grid steps away.
+    rising = fig3_table(lambda d2: 4.0, (500, 5000), (0, 10, 20))
+    found = by_claim(fig3(rising, fig3_params), claim)
+    assert found.verdict == "no" and "within one grid step of 10 s in 0 of 2" in found.ours
+
+
 # --- Fig. 4 ---------------------------------------------------------------------------------------
 
 
