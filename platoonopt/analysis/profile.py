@@ -169,9 +169,13 @@ _STATUS: dict[str, Status] = {"straight": "early", "chase": "late", "latest": "e
 
 
 def _covered_m(vc: float, d: float, t: float, vs: float, ve: float, a: float, b: float) -> float:
-    """Distance covered by the three-phase profile with cruise speed ``vc`` (phases fit in ``t``)."""
-    t1 = abs(vc - vs) / (a if vc >= vs else b)
-    t3 = abs(ve - vc) / (a if ve >= vc else b)
+    """Distance covered by the three-phase profile with cruise speed ``vc`` (phases fit in ``t``).
+
+    ``|vc − vs|`` is written ``vs − vc`` when ``vc < vs`` (the same float: rounding is symmetric),
+    sparing the ``abs`` calls; the solver's loops inline this expression.
+    """
+    t1 = (vc - vs) / a if vc >= vs else (vs - vc) / b
+    t3 = (ve - vc) / a if ve >= vc else (vc - ve) / b
     return 0.5 * (vs + vc) * t1 + vc * (t - t1 - t3) + 0.5 * (vc + ve) * t3
 
 
@@ -183,17 +187,40 @@ def _classify(
     ``"straight"``: not even the speed change to ``ve`` fits in ``t`` but the distance ends first;
     ``"chase"``: no on-time profile under the cap; ``"latest"``: even the slowest profile arrives too
     soon; ``"bisect"``: an on-time cruise speed exists in ``[lo, hi]``.
+
+    Admissible cruise speeds: the two phases fit in ``t`` (t1 + t3 is convex in v_c) and
+    0 <= v_c <= cap, i.e. ``[max(0, _smallest_speed), min(cap, _largest_speed)]``. Those functions
+    and :func:`_covered_m` are inlined here (same operations in the same order, so the same floats):
+    this runs several times per coordinated follower and control tick.
     """
-    # Admissible cruise speeds: the two phases fit in time_s (t1 + t3 is convex in v_c) and 0 <= v_c <= cap.
-    hi = min(cap, _largest_speed(vs, ve, a, b, t))
-    lo = max(0.0, _smallest_speed(vs, ve, a, b, t))
+    if ve > vs:
+        top, bottom, base = ve, vs, (ve - vs) / a
+    else:
+        top, bottom, base = vs, (ve if ve < vs else vs), (vs - ve) / b
+    if base > t:
+        hi, lo = -math.inf, math.inf
+    else:
+        spare = (t - base) / (1.0 / a + 1.0 / b)
+        hi, lo = top + spare, bottom - spare
+    if not hi < cap:  # min(cap, hi)
+        hi = cap
+    if not lo > 0.0:  # max(0.0, lo)
+        lo = 0.0
     if t > 0 and hi < lo:  # not even the speed change to v_end fits in time_s: go straight towards it
         r = a if ve >= vs else -b
         if vs * t + 0.5 * r * t * t >= d - 1e-9:
             return "straight", lo, hi
-    if t <= 0 or hi < lo or _covered_m(hi, d, t, vs, ve, a, b) < d - 1e-9:
+    if t <= 0 or hi < lo:
         return "chase", lo, hi
-    if _covered_m(lo, d, t, vs, ve, a, b) > d + 1e-9:
+    # _covered_m(hi, ...) < d - 1e-9
+    t1 = (hi - vs) / a if hi >= vs else (vs - hi) / b
+    t3 = (ve - hi) / a if ve >= hi else (hi - ve) / b
+    if 0.5 * (vs + hi) * t1 + hi * (t - t1 - t3) + 0.5 * (hi + ve) * t3 < d - 1e-9:
+        return "chase", lo, hi
+    # _covered_m(lo, ...) > d + 1e-9
+    t1 = (lo - vs) / a if lo >= vs else (vs - lo) / b
+    t3 = (ve - lo) / a if ve >= lo else (lo - ve) / b
+    if 0.5 * (vs + lo) * t1 + lo * (t - t1 - t3) + 0.5 * (lo + ve) * t3 > d + 1e-9:
         return "latest", lo, hi
     return "bisect", lo, hi
 
@@ -218,8 +245,8 @@ def _solve(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: fl
             hi = mid
         else:
             # the covered distance at mid (_covered_m), inlined: this loop runs every control tick
-            t1 = abs(mid - vs) / (a if mid >= vs else b)
-            t3 = abs(ve - mid) / (a if ve >= mid else b)
+            t1 = (mid - vs) / a if mid >= vs else (vs - mid) / b
+            t3 = (ve - mid) / a if ve >= mid else (mid - ve) / b
             if 0.5 * (vs + mid) * t1 + mid * (t - t1 - t3) + 0.5 * (mid + ve) * t3 < d:
                 lo = mid
             else:
@@ -319,8 +346,13 @@ def _hold_speed_mps(v: float, target: float, period: float, a: float, b: float, 
     """The speed to hold from speed ``v`` so as to cover ``target`` (m) in ``period`` (s)."""
 
     def covered(u: float) -> float:
-        rate = a if u >= v else -b
-        tau = min(abs(u - v) / abs(rate), period)
+        # tau = min(|u - v| / |rate|, period), without the abs and min calls (the same floats)
+        if u >= v:
+            rate, tau = a, (u - v) / a
+        else:
+            rate, tau = -b, (v - u) / b
+        if period < tau:
+            tau = period
         return v * tau + 0.5 * rate * tau * tau + (v + rate * tau) * (period - tau)
 
     # Beyond v ± rate·period the held speed is never reached within the period: no further effect.
@@ -341,8 +373,12 @@ def _hold_speed_mps(v: float, target: float, period: float, a: float, b: float, 
             hi = mid
             continue
         # covered(mid), inlined: this loop runs every control tick
-        rate = a if mid >= v else -b
-        tau = min(abs(mid - v) / abs(rate), period)
+        if mid >= v:
+            rate, tau = a, (mid - v) / a
+        else:
+            rate, tau = -b, (v - mid) / b
+        if period < tau:
+            tau = period
         if v * tau + 0.5 * rate * tau * tau + (v + rate * tau) * (period - tau) < target:
             lo = mid
         else:

@@ -57,6 +57,7 @@ class SumoConnection:
         self.lane_position_m: Callable[[str], float] = fast("getLanePosition")
         self.road_id: Callable[[str], str] = fast("getRoadID")
         self.distance_m: Callable[[str], float] = fast("getDistance")
+        self.route_index: Callable[[str], int] = fast("getRouteIndex")
         #: ``(leader id, gap m)`` within a distance; ``("", -1)`` (or ``None`` over TraCI) when none
         self.leader: Callable[[str, float], Any] = fast("getLeader")
         self.loop_vehicle_data: Callable[[str], tuple[tuple, ...]] = (

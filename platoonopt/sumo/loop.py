@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from itertools import compress
 
 import numpy as np
 
@@ -80,6 +81,8 @@ class ClosedLoop:
         )
         self.commands.platoons = self.platoons
         self._loops = [(lp.loop_id, tuple(lp.roles), lp.passage) for lp in loops]
+        self._loop_ids = tuple(lp.loop_id for lp in loops)
+        self._loop_range = range(len(self._loop_ids))
         self._d1 = {
             det: (j, branch)
             for j, jl in enumerate(self.junctions)
@@ -209,14 +212,13 @@ class ClosedLoop:
             self._exited.append(v)
 
     def _read_loops(self, t: float) -> None:
-        get_data = self.conn.loop_vehicle_data
         ledger = self.ledger
         since = t - self.dt_s - 1e-9
-        for loop_id, roles, passage in self._loops:
-            rows = get_data(loop_id)
-            if not rows:
-                continue
-            for row in rows:
+        # one compiled call per loop, mapped; only the loops with a vehicle on them reach Python
+        data = list(map(self.conn.loop_vehicle_data, self._loop_ids))
+        for k in compress(self._loop_range, data):
+            loop_id, roles, passage = self._loops[k]
+            for row in data[k]:
                 entry = row[2] if row[2] >= 0 else t
                 if entry <= since:
                     continue  # still on the loop since an earlier step
@@ -286,5 +288,4 @@ class ClosedLoop:
             self.commands.apply(t, commands, self.cav_routes, getattr(self.controller, "name", "controller"))
 
     def _platoon_info(self, v: str) -> tuple[str | None, bool, bool, str | None]:
-        pm = self.platoons
-        return pm.platoon_leader(v), pm.is_platooned(v), pm.in_platoon(v), pm.predecessor(v)
+        return self.platoons.info(v)

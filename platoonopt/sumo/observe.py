@@ -71,12 +71,11 @@ class VehicleStates(Mapping[str, VehicleState]):
     def _read(self, v: str) -> VehicleState:
         conn = self._conn
         edge = conn.road_id(v)
-        pos = conn.lane_position_m(v)
-        loc = self._zones.locate(edge, pos)
+        junction_id, _, to_m, cruise_id, past_m = self._zones.where(edge, conn.lane_position_m(v))
         leader_of_platoon, platooned, in_platoon, predecessor = self._platoon_info(v)
         leader_id: str | None = None
         gap: float | None = None
-        if in_platoon or loc.junction_id is not None:
+        if in_platoon or junction_id is not None:
             found = conn.leader(v, self._r1_m)
             if found and found[0] and found[1] <= self._r1_m:
                 leader_id, gap = found[0], float(found[1])
@@ -85,10 +84,10 @@ class VehicleStates(Mapping[str, VehicleState]):
             speed_mps=conn.speed_mps(v),
             accel_mps2=conn.accel_mps2(v),
             edge_id=edge,
-            junction_id=loc.junction_id,
-            dist_to_junction_m=loc.dist_to_junction_m,
-            cruise_junction_id=loc.cruise_junction_id,
-            dist_past_junction_m=loc.dist_past_junction_m,
+            junction_id=junction_id,
+            dist_to_junction_m=to_m,
+            cruise_junction_id=cruise_id,
+            dist_past_junction_m=past_m,
             leader_id=leader_id,
             leader_gap_m=gap,
             platoon_leader_id=leader_of_platoon,

@@ -112,6 +112,18 @@ class PlatoonManager:
         m = self._members.get(vehicle_id)
         return bool(m and m.platoon)
 
+    def info(self, vehicle_id: str) -> tuple[str | None, bool, bool, str | None]:
+        """``(platoon_leader, is_platooned, in_platoon, predecessor)`` of ``vehicle_id`` in one lookup."""
+        m = self._members.get(vehicle_id)
+        if m is None:
+            return None, False, False, None
+        platoon = m.platoon
+        if not platoon:
+            return None, bool(m.platooned), False, None
+        members = platoon.members
+        i = members.index(vehicle_id)
+        return members[0], bool(m.platooned), True, members[i - 1] if i > 0 else None
+
     @property
     def has_followers(self) -> bool:
         return bool(self._active)
@@ -280,8 +292,8 @@ class PlatoonManager:
     def update(self, t: float, routes: Mapping[str, tuple[str, ...]]) -> list[str]:
         """Apply role switches for this step; returns the platooned followers (η applies to them)."""
         platooned: list[str] = []
-        get_leader = self.conn.vehicle.getLeader
-        route_index = self.conn.vehicle.getRouteIndex
+        get_leader = self.conn.leader
+        route_index = self.conn.route_index
         todo = list(self._active)
         while todo:
             platoon = todo.pop(0)

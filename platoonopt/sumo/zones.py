@@ -125,6 +125,16 @@ class ZoneMap:
         self._by_zone_edge: dict[tuple[int, str], ZonePiece] = {
             (p.z, e): p for e, ps in self.pieces_by_edge.items() for p in ps
         }
+        # per edge: (full, start_m, end_m, coordination?, junction id, branch, offset_m) of each piece
+        self._spans: dict[str, tuple[tuple, ...]] = {
+            e: tuple(
+                (p.full, p.segment.start_m, p.segment.end_m, p.zone == COORDINATION)
+                + (p.junction_id, p.branch, p.segment.offset_m)
+                for p in ps
+            )
+            for e, ps in self.pieces_by_edge.items()
+            if ps
+        }
 
     @staticmethod
     def _piece(
@@ -149,24 +159,36 @@ class ZoneMap:
 
     def locate(self, edge_id: str, pos_m: float) -> Location:
         """The zones a vehicle at ``pos_m`` on ``edge_id`` is in (first junction of each kind wins)."""
-        pieces = self.pieces_by_edge.get(edge_id)
-        if not pieces:
-            return Location()
-        coord: ZonePiece | None = None
-        cruise: ZonePiece | None = None
-        for p in pieces:
-            if p.full or p.segment.start_m <= pos_m <= p.segment.end_m:
-                if p.zone == COORDINATION and coord is None:
-                    coord = p
-                elif p.zone == CRUISE and cruise is None:
-                    cruise = p
-        return Location(
-            junction_id=coord.junction_id if coord else None,
-            branch=coord.branch if coord else None,
-            dist_to_junction_m=max(coord.distance_m(pos_m), 0.0) if coord else None,
-            cruise_junction_id=cruise.junction_id if cruise else None,
-            dist_past_junction_m=max(cruise.distance_m(pos_m), 0.0) if cruise else None,
-        )
+        return Location(*self.where(edge_id, pos_m))
+
+    def where(
+        self, edge_id: str, pos_m: float
+    ) -> tuple[str | None, str | None, float | None, str | None, float | None]:
+        """:meth:`locate` as a plain tuple, in :class:`Location`'s field order (for the per-tick reads)."""
+        pieces = self._spans.get(edge_id)
+        if pieces is None:
+            return _NOWHERE
+        coord: tuple | None = None
+        cruise: tuple | None = None
+        for span in pieces:
+            if span[0] or span[1] <= pos_m <= span[2]:
+                if span[3]:
+                    if coord is None:
+                        coord = span
+                elif cruise is None:
+                    cruise = span
+        # ZonePiece.distance_m, inlined
+        if coord is None:
+            jid = branch = to_m = None
+        else:
+            jid, branch, to_m = coord[4], coord[5], max(coord[6] - (pos_m - coord[1]), 0.0)
+        if cruise is None:
+            return jid, branch, to_m, None, None
+        return jid, branch, to_m, cruise[4], max(cruise[6] + (pos_m - cruise[1]), 0.0)
+
+
+#: :meth:`ZoneMap.where` off every zone
+_NOWHERE: tuple[None, None, None, None, None] = (None, None, None, None, None)
 
 
 def _edge_of(lane_id: str) -> str:
