@@ -63,6 +63,12 @@ class SumoConnection:
         self.loop_vehicle_data: Callable[[str], tuple[tuple, ...]] = (
             raw.inductionloop_getVehicleData if raw is not None else module.inductionloop.getVehicleData
         )
+        #: vehicles ``loop_vehicle_data`` would list (SUMO counts the same set), at a quarter of its cost
+        self.loop_vehicle_number: Callable[[str], int] = (
+            raw.inductionloop_getLastStepVehicleNumber
+            if raw is not None
+            else module.inductionloop.getLastStepVehicleNumber
+        )
         # libsumo's simulationStep also runs TraCI step listeners, which this package never registers
         self._step: Callable[[], Any] = (
             (lambda: raw.simulation_step(0.0)) if raw is not None else module.simulationStep

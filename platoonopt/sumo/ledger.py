@@ -224,6 +224,11 @@ class FuelLedger:
         """Effective fuel (g, η applied) per slot and class, shape ``(n_vehicles, 3)``."""
         return (self._classes(0) - self._classes(1)) / 1000.0
 
+    def vehicle_fuel_g(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(vehicle_raw_g(), vehicle_effective_g())``, splitting the raw fuel into classes once."""
+        raw_mg = self._classes(0)
+        return raw_mg / 1000.0, (raw_mg - self._classes(1)) / 1000.0
+
     def junction_raw_g(self, kind: int) -> np.ndarray:
         """Raw fuel (g) in the ``kind`` zone (COORDINATION or CRUISE) of each junction, all vehicles."""
         return self._zone_raw[kind - 1 :: 2] / 1000.0

@@ -2,11 +2,12 @@
 
 Per SUMO step (``step_length_s``): one ``getFuelConsumption`` per vehicle, mapped over the tuple of
 vehicles in the network (kept from SUMO's departed/arrived lists, so no ``getIDList``) with
-libsumo's compiled getter, into the fuel ledger; one ``getVehicleData`` per zone boundary loop
-(:mod:`platoonopt.sumo.boundaries`, the D1 detectors among them), which gives SUMO's interpolated
-crossing times for the zone split, the detection events (first passage of each CAV per junction)
-and the junction passages (a CAV crossing the end of an approach edge); the platoon manager's role
-switches. Every ``control_period_s`` the controller gets an
+libsumo's compiled getter, into the fuel ledger; one ``getLastStepVehicleNumber`` per zone boundary
+loop (:mod:`platoonopt.sumo.boundaries`, the D1 detectors among them) and, for the few loops with a
+vehicle on them, ``getVehicleData`` (SUMO collects the same vehicles for both), which gives SUMO's
+interpolated crossing times for the zone split, the detection events (first passage of each CAV per
+junction) and the junction passages (a CAV crossing the end of an approach edge); the platoon
+manager's role switches. Every ``control_period_s`` the controller gets an
 :class:`~platoonopt.controllers.base.Observation`; its commands are applied by
 :class:`~platoonopt.sumo.commands.CommandApplier`.
 """
@@ -214,11 +215,12 @@ class ClosedLoop:
     def _read_loops(self, t: float) -> None:
         ledger = self.ledger
         since = t - self.dt_s - 1e-9
-        # one compiled call per loop, mapped; only the loops with a vehicle on them reach Python
-        data = list(map(self.conn.loop_vehicle_data, self._loop_ids))
-        for k in compress(self._loop_range, data):
+        # a count per loop (mapped, compiled); the data only of the few loops with a vehicle on them
+        counts = list(map(self.conn.loop_vehicle_number, self._loop_ids))
+        get_data = self.conn.loop_vehicle_data
+        for k in compress(self._loop_range, counts):
             loop_id, roles, passage = self._loops[k]
-            for row in data[k]:
+            for row in get_data(loop_id):
                 entry = row[2] if row[2] >= 0 else t
                 if entry <= since:
                     continue  # still on the loop since an earlier step

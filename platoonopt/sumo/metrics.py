@@ -58,8 +58,7 @@ def book_incidents(loop: ClosedLoop, log_file: Path) -> dict[str, int]:
 def vehicles_frame(loop: ClosedLoop, trips: Mapping[str, tuple[float, float, float]]) -> pd.DataFrame:
     ledger = loop.ledger
     n = ledger.n_vehicles
-    raw = ledger.vehicle_raw_g()
-    eff = ledger.vehicle_effective_g()
+    raw, eff = ledger.vehicle_fuel_g()
     ids = list(ledger.ids)
     cav_types = loop.cav_types
     members = loop.platoons.members_summary()

@@ -98,6 +98,8 @@ def test_eta_credit_only_while_platooned_and_split_by_zone() -> None:
     assert raw[1].sum() - eff[1].sum() == pytest.approx(0.1 * 1.0)
     assert raw[1, CRUISE] - eff[1, CRUISE] == pytest.approx(0.1)
     assert led.junction_raw_g(CRUISE)[0] - led.junction_effective_g(CRUISE)[0] == pytest.approx(0.1)
+    both = led.vehicle_fuel_g()  # the two splits at once: the same arrays to the last bit
+    assert np.array_equal(both[0], raw) and np.array_equal(both[1], eff)
 
 
 def test_open_intervals_count_up_to_now() -> None:
