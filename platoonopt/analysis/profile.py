@@ -189,9 +189,11 @@ def _classify(
     soon; ``"bisect"``: an on-time cruise speed exists in ``[lo, hi]``.
 
     Admissible cruise speeds: the two phases fit in ``t`` (t1 + t3 is convex in v_c) and
-    0 <= v_c <= cap, i.e. ``[max(0, _smallest_speed), min(cap, _largest_speed)]``. Those functions
-    and :func:`_covered_m` are inlined here (same operations in the same order, so the same floats):
-    this runs several times per coordinated follower and control tick.
+    0 <= v_c <= cap. The largest v_c >= top = max(vs, ve) whose speed-up (at a) and slow-down (at b)
+    phases fit is top + (t − base)/(1/a + 1/b), base = (top − vs)/a + (top − ve)/b; the smallest
+    v_c <= min(vs, ve) likewise. Those bounds and :func:`_covered_m` are spelled out here with the
+    terms that are zero left out (the same floats; tests/analysis/test_profile_floats.py): this runs
+    several times per coordinated follower and control tick.
     """
     if ve > vs:
         top, bottom, base = ve, vs, (ve - vs) / a
@@ -520,20 +522,6 @@ def _time_to_cover(d: float, v: float, r: float) -> float:
         return d / v
     disc = max(v * v + 2.0 * r * d, 0.0)
     return 2.0 * d / (v + math.sqrt(disc)) if v + math.sqrt(disc) > 0 else 0.0
-
-
-def _largest_speed(vs: float, ve: float, a: float, b: float, t: float) -> float:
-    """Largest v_c >= max(vs, ve) whose speed-up (at a) and slow-down (at b) phases fit in ``t``."""
-    top = max(vs, ve)
-    base = (top - vs) / a + (top - ve) / b
-    return -math.inf if base > t else top + (t - base) / (1.0 / a + 1.0 / b)
-
-
-def _smallest_speed(vs: float, ve: float, a: float, b: float, t: float) -> float:
-    """Smallest v_c <= min(vs, ve) whose slow-down (at b) and speed-up (at a) phases fit in ``t``."""
-    bottom = min(vs, ve)
-    base = (vs - bottom) / b + (ve - bottom) / a
-    return math.inf if base > t else bottom - (t - base) / (1.0 / a + 1.0 / b)
 
 
 def chase_profile(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: float) -> CatchUpProfile:
