@@ -28,6 +28,12 @@ from platoonopt.sumo.ledger import COORDINATION, CRUISE, zone_index
 #: Distance (m) of a loop from the edge end or start it marks.
 EDGE_MARGIN_M = 0.0
 
+#: Aggregation period (s) of the boundary loops (they write no file). SUMO scans the vehicles a loop
+#: has seen in its current and previous period on every ``getVehicleData`` and
+#: ``getLastStepVehicleNumber``; both periods are scanned, so the last step's vehicles are the same
+#: for any period of at least one step, and a short one keeps the scans short in long runs.
+LOOP_PERIOD_S = 60.0
+
 
 @dataclass
 class BoundaryLoop:
@@ -107,7 +113,7 @@ def loops_xml(loops: Sequence[BoundaryLoop]) -> str:
     root = element("additional")
     for lp in loops:
         if not lp.existing:
-            child(root, "inductionLoop", induction_loop(lp.loop_id, lp.lane_id, lp.pos_m))
+            child(root, "inductionLoop", induction_loop(lp.loop_id, lp.lane_id, lp.pos_m, LOOP_PERIOD_S))
     return document(root)
 
 
