@@ -57,10 +57,17 @@ class SumoConnection:
         self.lane_position_m: Callable[[str], float] = fast("getLanePosition")
         self.road_id: Callable[[str], str] = fast("getRoadID")
         self.distance_m: Callable[[str], float] = fast("getDistance")
+        self.route_index: Callable[[str], int] = fast("getRouteIndex")
         #: ``(leader id, gap m)`` within a distance; ``("", -1)`` (or ``None`` over TraCI) when none
         self.leader: Callable[[str, float], Any] = fast("getLeader")
         self.loop_vehicle_data: Callable[[str], tuple[tuple, ...]] = (
             raw.inductionloop_getVehicleData if raw is not None else module.inductionloop.getVehicleData
+        )
+        #: vehicles ``loop_vehicle_data`` would list (SUMO counts the same set), at a quarter of its cost
+        self.loop_vehicle_number: Callable[[str], int] = (
+            raw.inductionloop_getLastStepVehicleNumber
+            if raw is not None
+            else module.inductionloop.getLastStepVehicleNumber
         )
         # libsumo's simulationStep also runs TraCI step listeners, which this package never registers
         self._step: Callable[[], Any] = (

@@ -2,11 +2,12 @@
 
 Per SUMO step (``step_length_s``): one ``getFuelConsumption`` per vehicle, mapped over the tuple of
 vehicles in the network (kept from SUMO's departed/arrived lists, so no ``getIDList``) with
-libsumo's compiled getter, into the fuel ledger; one ``getVehicleData`` per zone boundary loop
-(:mod:`platoonopt.sumo.boundaries`, the D1 detectors among them), which gives SUMO's interpolated
-crossing times for the zone split, the detection events (first passage of each CAV per junction)
-and the junction passages (a CAV crossing the end of an approach edge); the platoon manager's role
-switches. Every ``control_period_s`` the controller gets an
+libsumo's compiled getter, into the fuel ledger; one ``getLastStepVehicleNumber`` per zone boundary
+loop (:mod:`platoonopt.sumo.boundaries`, the D1 detectors among them) and, for the few loops with a
+vehicle on them, ``getVehicleData`` (SUMO collects the same vehicles for both), which gives SUMO's
+interpolated crossing times for the zone split, the detection events (first passage of each CAV per
+junction) and the junction passages (a CAV crossing the end of an approach edge); the platoon
+manager's role switches. Every ``control_period_s`` the controller gets an
 :class:`~platoonopt.controllers.base.Observation`; its commands are applied by
 :class:`~platoonopt.sumo.commands.CommandApplier`.
 """
@@ -15,6 +16,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from itertools import compress
 
 import numpy as np
 
@@ -80,6 +82,8 @@ class ClosedLoop:
         )
         self.commands.platoons = self.platoons
         self._loops = [(lp.loop_id, tuple(lp.roles), lp.passage) for lp in loops]
+        self._loop_ids = tuple(lp.loop_id for lp in loops)
+        self._loop_range = range(len(self._loop_ids))
         self._d1 = {
             det: (j, branch)
             for j, jl in enumerate(self.junctions)
@@ -209,14 +213,14 @@ class ClosedLoop:
             self._exited.append(v)
 
     def _read_loops(self, t: float) -> None:
-        get_data = self.conn.loop_vehicle_data
         ledger = self.ledger
         since = t - self.dt_s - 1e-9
-        for loop_id, roles, passage in self._loops:
-            rows = get_data(loop_id)
-            if not rows:
-                continue
-            for row in rows:
+        # a count per loop (mapped, compiled); the data only of the few loops with a vehicle on them
+        counts = list(map(self.conn.loop_vehicle_number, self._loop_ids))
+        get_data = self.conn.loop_vehicle_data
+        for k in compress(self._loop_range, counts):
+            loop_id, roles, passage = self._loops[k]
+            for row in get_data(loop_id):
                 entry = row[2] if row[2] >= 0 else t
                 if entry <= since:
                     continue  # still on the loop since an earlier step
@@ -286,5 +290,4 @@ class ClosedLoop:
             self.commands.apply(t, commands, self.cav_routes, getattr(self.controller, "name", "controller"))
 
     def _platoon_info(self, v: str) -> tuple[str | None, bool, bool, str | None]:
-        pm = self.platoons
-        return pm.platoon_leader(v), pm.is_platooned(v), pm.in_platoon(v), pm.predecessor(v)
+        return self.platoons.info(v)
