@@ -30,7 +30,7 @@ the platoon). Vehicles that exit are forgotten.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Generator, Sequence
 from dataclasses import dataclass
 
 from platoonopt.analysis.profile import CatchUpPlanner, CatchUpProfile
@@ -60,6 +60,23 @@ class _Detection:
     platoon_leader_id: str
     platoon_leader_time_s: float
     member_index: int  # 0: platoon leader, k: k-th trailing member
+
+
+@dataclass(frozen=True)
+class JoinRequest:
+    """A detected CAV that may follow the previous CAV detected at its junction: the one decision.
+
+    ``member_index`` is its place in the platoon if it follows (1: right behind the platoon leader),
+    ``target_time_s`` its scheduled junction arrival then: the platoon leader's scheduled arrival
+    plus ``member_index`` platoon gaps.
+    """
+
+    event: DetectionEvent
+    leader_id: str
+    platoon_leader_id: str
+    headway_s: float
+    member_index: int
+    target_time_s: float
 
 
 @dataclass
@@ -166,7 +183,35 @@ class ThresholdController:
         """The events of ``observation`` (exits, passages, detections): the commands they give.
 
         :meth:`decide` is :meth:`observe` followed by :meth:`steer` of every coordinated follower.
+        Each join decision is the rule's (:meth:`admits`).
         """
+        steps = self._events(observation)
+        follows: bool | None = None
+        try:
+            while True:
+                request = steps.send(follows)
+                follows = self.admits(request)
+        except StopIteration as done:
+            return done.value
+
+    def admits(self, request: JoinRequest) -> bool:
+        """The rule itself: the detected CAV follows when its headway is below the threshold r."""
+        return request.headway_s < self.threshold_at(request.event.junction_id, request.member_index)
+
+    def decisions(self, observation: Observation) -> Generator[JoinRequest, bool, list[Command]]:
+        """:meth:`decide`, with each join decision asked of the caller.
+
+        Yields a :class:`JoinRequest` for every detected CAV that could follow the previous CAV
+        detected at its junction; the caller sends whether it does (:meth:`decide` takes
+        :meth:`admits`, the threshold rule). Returns the commands. A learning environment
+        (:mod:`platoonopt.envs`) sends its agent's actions, with everything else as in the rule.
+        """
+        commands = yield from self._events(observation)
+        for vehicle_id in sorted(self._plans):
+            self._steer(self._plans[vehicle_id], observation, commands)
+        return commands
+
+    def _events(self, observation: Observation) -> Generator[JoinRequest, bool, list[Command]]:
         self._ctx()
         commands: list[Command] = []
         self._forget_exited(observation.exited, commands)
@@ -175,7 +220,9 @@ class ThresholdController:
             if plan is not None and plan.junction_id == passage.junction_id:
                 plan.after_junction = True
         for event in sorted(observation.detections, key=lambda e: (e.time_s, e.junction_id, e.vehicle_id)):
-            self._on_detection(event, commands)
+            request = self._request(event)
+            follows = request is not None and bool((yield request))
+            self._on_detection(event, request if follows else None, commands)
         return commands
 
     def steer(self, vehicle_id: str, observation: Observation) -> list[Command]:
@@ -206,36 +253,47 @@ class ThresholdController:
                 commands.append(ReleaseSpeed(vehicle_id))
                 del self._plans[vehicle_id]
 
-    def _on_detection(self, event: DetectionEvent, commands: list[Command]) -> None:
+    def _request(self, event: DetectionEvent) -> JoinRequest | None:
+        """The join decision ``event`` asks for; ``None`` when its CAV cannot follow anyway: no CAV
+        was detected before it, the previous one is already past the junction (h >= D1/V0), or
+        its platoon is full."""
         ctx = self._ctx()
-        info = ctx.junction(event.junction_id)
+        last = self._last.get(event.junction_id)
+        if last is None or last.vehicle_id == event.vehicle_id:
+            return None
+        traverse_s = ctx.junction(event.junction_id).d1_m / ctx.v0_mps
+        headway_s = event.time_s - last.time_s
+        if not (headway_s < traverse_s and last.member_index + 1 < self._size):
+            return None
+        k = last.member_index + 1
+        target = last.platoon_leader_time_s + traverse_s + k * self._gap_s
+        return JoinRequest(event, last.vehicle_id, last.platoon_leader_id, headway_s, k, target)
+
+    def _on_detection(
+        self, event: DetectionEvent, follow: JoinRequest | None, commands: list[Command]
+    ) -> None:
         last = self._last.get(event.junction_id)
         if last is not None and last.vehicle_id == event.vehicle_id:
             return  # the same vehicle reported again (e.g. by a second loop): nothing new
         old = self._plans.pop(event.vehicle_id, None)
-        traverse_s = info.d1_m / ctx.v0_mps
-        headway_s = None if last is None else event.time_s - last.time_s
-        follows = (
-            last is not None
-            and headway_s is not None
-            and headway_s < self.threshold_at(event.junction_id, last.member_index + 1)
-            and headway_s < traverse_s  # otherwise the leader is already past the junction
-            and last.member_index + 1 < self._size
-        )
-        if not follows or last is None:
+        if follow is None or last is None:
             self._last[event.junction_id] = _Detection(
                 event.vehicle_id, event.time_s, event.vehicle_id, event.time_s, 0
             )
             if old is not None:
                 commands.append(ReleaseSpeed(event.vehicle_id))
             return
-        k = last.member_index + 1
-        target = last.platoon_leader_time_s + traverse_s + k * self._gap_s
+        k = follow.member_index
         self._last[event.junction_id] = _Detection(
             event.vehicle_id, event.time_s, last.platoon_leader_id, last.platoon_leader_time_s, k
         )
         self._plans[event.vehicle_id] = _Plan(
-            event.vehicle_id, event.junction_id, last.vehicle_id, last.platoon_leader_id, k, target
+            event.vehicle_id,
+            event.junction_id,
+            last.vehicle_id,
+            last.platoon_leader_id,
+            k,
+            follow.target_time_s,
         )
         commands.append(JoinPlatoon(event.vehicle_id, last.vehicle_id, event.junction_id))
 

@@ -20,9 +20,10 @@ The simulation is always closed, also on errors; SUMO's errors surface as ``Simu
 
 from __future__ import annotations
 
+import contextlib
 import inspect
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -203,9 +204,50 @@ def simulate(
     ``traci=True`` runs the command-line ``sumo`` through TraCI instead of libsumo (same results,
     much slower; for checking the TraCI path that ``gui`` uses).
     """
+    label = getattr(controller, "name", "") or "run"
+    bar = Progress(built.duration_s, label=f"{label} (simulated s)", unit="s", enabled=progress is True)
+    reporter = (lambda t_s, end_s: bar.moveto(t_s)) if progress is True else (progress or None)
+    view = GuiOptions() if gui is True else (gui or None)
+    wall0 = time.perf_counter()
+    try:
+        with open_loop(
+            built,
+            params,
+            controller,
+            seed=seed,
+            output_dir=output_dir,
+            progress=reporter,
+            gui=view,
+            traci=traci,
+        ) as loop:
+            if view is not None:
+                loop.view = GuiView(loop.conn.module, built, view)
+            loop.run(built.duration_s)
+    finally:
+        bar.close()
+    return loop_result(loop, built, params, controller, seed, output_dir, time.perf_counter() - wall0)
+
+
+@contextlib.contextmanager
+def open_loop(
+    built: BuiltScenario,
+    params: RunParams,
+    controller: Controller,
+    *,
+    seed: int,
+    output_dir: Path,
+    progress: ProgressFn | None = None,
+    gui: GuiOptions | None = None,
+    traci: bool = False,
+) -> Iterator[ClosedLoop]:
+    """SUMO open on ``built`` under ``controller`` (reset), as a :class:`ClosedLoop` not yet stepped.
+
+    The simulation closes when the block ends, also on errors; SUMO's errors inside the block are
+    ``SimulationError``. :func:`simulate` runs the loop to its end in the block; a learning
+    environment (:mod:`platoonopt.envs`) steps it by control instants. SUMO's outputs go to
+    ``output_dir``: read the result with :func:`loop_result` after the block.
+    """
     output_dir.mkdir(parents=True, exist_ok=True)
-    tripinfo = output_dir / "tripinfo.xml"
-    warnings = output_dir / "sumo-messages.log"
     loops_file = output_dir / "zone-boundaries.add.xml"
     loops = write_loops(built.net_file, built.junctions, loops_file)
     extra = [
@@ -214,27 +256,22 @@ def simulate(
         "--seed",
         str(int(seed)),
         "--tripinfo-output",
-        str(tripinfo),
+        str(output_dir / _TRIPINFO),
         "--tripinfo-output.write-unfinished",
         "true",
         "--error-log",
-        str(warnings),
+        str(output_dir / _MESSAGES),
         "--no-step-log",
         "true",
         "--duration-log.disable",
         "true",
     ]
     controller.reset(control_context(built, params, seed))
-    wall0 = time.perf_counter()
-    label = getattr(controller, "name", "") or "run"
-    bar = Progress(built.duration_s, label=f"{label} (simulated s)", unit="s", enabled=progress is True)
-    reporter = (lambda t_s, end_s: bar.moveto(t_s)) if progress is True else (progress or None)
-    view = GuiOptions() if gui is True else (gui or None)
-    if view is not None:
+    if gui is not None:
         settings = output_dir / "gui-settings.xml"
         atomic_write_text(settings, settings_xml())
-        extra += gui_arguments(view, settings)
-    conn = open_sumo(built.sumocfg_file, extra, gui=view is not None, traci=traci)
+        extra += gui_arguments(gui, settings)
+    conn = open_sumo(built.sumocfg_file, extra, gui=gui is not None, traci=traci)
     try:
         with conn.errors_as_simulation_error(f"running {built.sumocfg_file.name}"):
             step = conn.simulation.getDeltaT()
@@ -242,28 +279,40 @@ def simulate(
                 raise SimulationError(
                     f"{built.sumocfg_file} steps {step:g} s but step_length_s is {params.step_length_s:g}"
                 )
-            loop = ClosedLoop(conn, built, params, controller, loops, progress=reporter)
-            if view is not None:
-                loop.view = GuiView(conn.module, built, view)
-            loop.run(built.duration_s)
+            yield ClosedLoop(conn, built, params, controller, loops, progress=progress)
     finally:
         conn.close()
-        bar.close()
-    wall = time.perf_counter() - wall0
-    vehicles = metrics.vehicles_frame(loop, metrics.read_tripinfo(tripinfo))
+
+
+def loop_result(
+    loop: ClosedLoop,
+    built: BuiltScenario,
+    params: RunParams,
+    controller: Controller,
+    seed: int,
+    output_dir: Path,
+    wall_time_s: float,
+) -> RunResult:
+    """The :class:`RunResult` of a finished, closed loop opened by :func:`open_loop` on ``output_dir``."""
+    vehicles = metrics.vehicles_frame(loop, metrics.read_tripinfo(output_dir / _TRIPINFO))
     platoons = metrics.platoons_frame(loop)
-    incidents = metrics.book_incidents(loop, warnings)
+    incidents = metrics.book_incidents(loop, output_dir / _MESSAGES)
     return RunResult(
         scenario=built.name,
         controller=str(getattr(controller, "name", "")),
         seed=int(seed),
         params=params.as_dict(),
-        summary=metrics.summary(loop, vehicles, platoons, incidents, wall),
+        summary=metrics.summary(loop, vehicles, platoons, incidents, wall_time_s),
         vehicles=vehicles,
         events=loop.events.frame(),
         junctions=metrics.junctions_frame(loop, platoons),
         platoons=platoons,
     )
+
+
+#: SUMO's outputs of one run, in its output folder
+_TRIPINFO = "tripinfo.xml"
+_MESSAGES = "sumo-messages.log"
 
 
 def control_context(built: BuiltScenario, params: RunParams, seed: int) -> ControlContext:

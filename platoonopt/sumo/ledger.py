@@ -212,6 +212,15 @@ class FuelLedger:
             out[slot] = (cum[slot] - d1 - d2, d1, d2)
         return out
 
+    def total_effective_g(self) -> float:
+        """Effective fuel (g, η applied) of every vehicle so far, all zones: the run's total."""
+        n = self.n_vehicles
+        return float(self._cum[:n].sum() - self._cum_saved[:n].sum()) / 1000.0
+
+    def total_energy_wh(self) -> float:
+        """Battery energy (Wh) of every vehicle so far, recuperation subtracted."""
+        return float(self._cum_wh[: self.n_vehicles].sum())
+
     def vehicle_energy_wh(self) -> np.ndarray:
         """Battery energy (Wh) per vehicle slot, recuperation subtracted."""
         return self._cum_wh[: self.n_vehicles].copy()

@@ -14,11 +14,11 @@ switches. Every ``control_period_s`` the controller gets an
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from platoonopt.controllers.base import Controller, DetectionEvent, JunctionPassage, Observation
+from platoonopt.controllers.base import Command, Controller, DetectionEvent, JunctionPassage, Observation
 from platoonopt.params import RunParams
 from platoonopt.scenario.built import BuiltScenario, JunctionLayout
 from platoonopt.sumo.backend import SumoConnection
@@ -112,16 +112,30 @@ class ClosedLoop:
     # ---------------------------------------------------------------- the loop
     def run(self, end_s: float) -> None:
         """Step until ``end_s`` (or until no vehicle is left to come), then close the zone books."""
+        for observation in self.control_points(end_s):
+            self.decide_and_apply(observation)
+            if self.view is not None and self.view.update(self.time_s, truck_roles(self)):
+                break
+        self.finish(end_s)
+
+    def control_points(self, end_s: float) -> Iterator[Observation]:
+        """Step SUMO as :meth:`run` does, yielding the observation of every control instant.
+
+        The caller decides on each observation and applies the commands (:meth:`apply`) before it
+        asks for the next one; :meth:`run` does it with the controller, a learning environment with
+        its agent's actions (:mod:`platoonopt.envs`). Call :meth:`finish` after the last one.
+        """
         sim = self.conn.simulation
         report_every = max(1, int(round(10.0 / self.dt_s)))
         while self.time_s < end_s - 1e-9 and (self.steps == 0 or sim.getMinExpectedNumber() > 0):
             self.step()
             if self.steps % self.steps_per_control == 0:
-                self.control()
-                if self.view is not None and self.view.update(self.time_s, truck_roles(self)):
-                    break
+                yield self.observe()
             if self.progress is not None and self.steps % report_every == 0:
                 self.progress(self.time_s, end_s)
+
+    def finish(self, end_s: float) -> None:
+        """Close the zone books (and the view) at the end of the run."""
         self.ledger.finish()
         if self.view is not None:
             self.view.finish()
@@ -262,6 +276,11 @@ class ClosedLoop:
 
     # ---------------------------------------------------------------- control
     def control(self) -> None:
+        """One control instant: observe, let the controller decide, apply its commands."""
+        self.decide_and_apply(self.observe())
+
+    def observe(self) -> Observation:
+        """The controller's observation now; detections, passages and exits since the last one."""
         t = self.time_s
         if self.platoons.drafting is not None:
             self.platoons.apply_drafting()
@@ -278,12 +297,23 @@ class ClosedLoop:
         self._detections.clear()
         self._passages.clear()
         self._exited.clear()
+        return obs
+
+    def decide_and_apply(self, obs: Observation) -> None:
+        """The controller's commands for ``obs``, applied (its wall time counted)."""
         wall0 = time.perf_counter()
         commands = self.controller.decide(obs)
         self.controller_wall_s += time.perf_counter() - wall0
-        states.expire()
+        self.apply(obs, commands)
+
+    def apply(self, obs: Observation, commands: Sequence[Command]) -> None:
+        """Apply ``commands`` decided on ``obs`` (the current observation, which then expires)."""
+        if isinstance(obs.vehicles, VehicleStates):
+            obs.vehicles.expire()
         if commands:
-            self.commands.apply(t, commands, self.cav_routes, getattr(self.controller, "name", "controller"))
+            self.commands.apply(
+                self.time_s, commands, self.cav_routes, getattr(self.controller, "name", "controller")
+            )
 
     def _platoon_info(self, v: str) -> tuple[str | None, bool, bool, str | None]:
         pm = self.platoons
