@@ -171,7 +171,7 @@ def test_wheel_metadata(wheel: Path) -> None:
         for r in reqs
     }
     assert {str(Requirement(r)) for r in meta.get_all("Requires-Dist")} == declared
-    assert meta.get_all("Provides-Extra") == ["dev"]
+    assert meta.get_all("Provides-Extra") == ["dev", "envs", "rl"]
 
 
 def test_sumo_packages_pinned_to_one_release() -> None:

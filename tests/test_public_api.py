@@ -29,6 +29,8 @@ PUBLIC_PATHS = [
     ("platoonopt.compare", "ComparisonResult"),
     ("platoonopt.reproduce", "reproduce"),
     ("platoonopt.reproduce", "experiments"),
+    ("platoonopt.envs", "CoordinationEnv"),
+    ("platoonopt.envs", "CoordinationParallelEnv"),
 ]
 
 

@@ -9,6 +9,7 @@ two trucks), each scaled to about [0, 1] by the run's own lengths and speeds, in
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,7 +29,7 @@ FEATURES: tuple[tuple[str, float], ...] = (
     ("member_frac", 1.0),  # place in the platoon if it follows / largest platoon size
     ("meet_speed_rel", 5.0),  # mean speed that meets the scheduled arrival / V̂f (> 1: cannot)
     ("shared_frac", 5.0),  # how far both routes run together after the junction / D2
-    ("zone_cavs", 5.0),  # CAVs in the junction's coordination zone now / 10
+    ("zone_cavs", 5.0),  # CAVs detected at the junction and not past it (nor gone) / 10
     ("junction_frac", 1.0),  # the junction's index / (number of junctions − 1)
     ("time_frac", 2.0),  # observation time / the run's duration
 )
@@ -38,18 +39,26 @@ HIGH = np.array([hi for _name, hi in FEATURES], dtype=np.float32)
 
 @dataclass
 class DetectionMemory:
-    """Branch and route of every CAV detected so far, until it leaves the network."""
+    """Branch and route of every CAV detected so far, until it leaves the network, and per junction
+    the CAVs detected there that have not passed it yet (from the observations' events alone: no
+    vehicle state is read)."""
 
     branch: dict[str, str] = field(default_factory=dict)
     route: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    approaching: dict[str, set[str]] = field(default_factory=dict)
 
     def update(self, obs: Observation) -> None:
         for event in obs.detections:
             self.branch[event.vehicle_id] = event.branch
             self.route[event.vehicle_id] = event.route_edges
+            self.approaching.setdefault(event.junction_id, set()).add(event.vehicle_id)
+        for passage in obs.passages:
+            self.approaching.get(passage.junction_id, set()).discard(passage.vehicle_id)
         for v in obs.exited:
             self.branch.pop(v, None)
             self.route.pop(v, None)
+            for waiting in self.approaching.values():
+                waiting.discard(v)
 
 
 def features(
@@ -72,7 +81,7 @@ def features(
     if leader is not None and leader.junction_id == event.junction_id:
         leader_dist_m = leader.dist_to_junction_m or 0.0
     left_s = max(request.target_time_s - event.time_s, 1e-3)
-    zone_cavs = sum(1 for v in obs.vehicles if obs.vehicles[v].junction_id == event.junction_id)
+    zone_cavs = len(memory.approaching.get(event.junction_id, ()))
     values = (
         1.0,
         request.headway_s / traverse_s,
@@ -94,7 +103,7 @@ def features(
     return out
 
 
-def shared_m(route_a: tuple[str, ...], route_b: tuple[str, ...], downstream_m: dict[str, float]) -> float:
+def shared_m(route_a: tuple[str, ...], route_b: tuple[str, ...], downstream_m: Mapping[str, float]) -> float:
     """How far (m) after the junction two routes still share an edge (the start of the last one)."""
     common = set(route_a).intersection(route_b).intersection(downstream_m)
     return max((downstream_m[e] for e in common), default=0.0)
