@@ -63,3 +63,30 @@ def test_fuel_split_adds_up_to_the_comparison(tmp_path: Path) -> None:
     )
     assert split.loc["mpc", "saving_g"] == pytest.approx(none_g - policies["mpc"]["total_fuel_g"], abs=0.2)
     assert (split["platooned_km"] >= 0).all() and (split["eta_credit_g"] >= 0).all()
+
+
+def test_train_ppo_runs_or_names_its_extra() -> None:
+    """With Stable-Baselines3 (the ``rl`` extra) a tiny training prints the comparison table; without
+    it the script says which extra to install, in one line, with exit status 2."""
+    import importlib.util
+
+    cmd = [sys.executable, str(EXAMPLES / "train_ppo.py"), "--timesteps", "64", "--duration-s", "60"]
+    out = subprocess.run([*cmd, "--eval-seeds", "1"], capture_output=True, text=True, timeout=600)
+    if importlib.util.find_spec("stable_baselines3") is None:
+        assert out.returncode == 2 and out.stdout == ""
+        assert out.stderr.strip() == 'train_ppo.py: needs Stable-Baselines3: pip install -e ".[rl]"'
+        return
+    assert out.returncode == 0, out.stderr
+    for row in ("| none |", "| learned (PPO) |", "| threshold r* |", "| mpc |"):
+        assert row in out.stdout
+
+
+def test_train_ppo_rejects_bad_arguments() -> None:
+    out = subprocess.run(
+        [sys.executable, str(EXAMPLES / "train_ppo.py"), "--eval-seeds", "100"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2 and out.stdout == ""
+    assert "--eval-seeds" in out.stderr and "[0, 100)" in out.stderr

@@ -9,12 +9,12 @@ two trucks), each scaled to about [0, 1] by the run's own lengths and speeds, in
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from platoonopt.controllers.base import ControlContext, Observation
+from platoonopt.controllers.downstream import shared_downstream_m
 from platoonopt.controllers.threshold import JoinRequest
 
 #: (name, upper bound) of each entry; every lower bound is 0.
@@ -28,7 +28,7 @@ FEATURES: tuple[tuple[str, float], ...] = (
     ("leader_ramp", 1.0),  # 1: the vehicle to follow came from the on-ramp
     ("member_frac", 1.0),  # place in the platoon if it follows / largest platoon size
     ("meet_speed_rel", 5.0),  # mean speed that meets the scheduled arrival / V̂f (> 1: cannot)
-    ("shared_frac", 5.0),  # how far both routes run together after the junction / D2
+    ("shared_frac", 5.0),  # how far both routes run together after the junction / D2 (5: to the end)
     ("zone_cavs", 5.0),  # CAVs detected at the junction and not past it (nor gone) / 10
     ("junction_frac", 1.0),  # the junction's index / (number of junctions − 1)
     ("time_frac", 2.0),  # observation time / the run's duration
@@ -92,7 +92,12 @@ def features(
         float(memory.branch.get(request.leader_id) == "ramp"),
         request.member_index / max(ctx.max_platoon_size, 1),
         event.dist_to_junction_m / left_s / ctx.v_cap_mps,
-        shared_m(event.route_edges, memory.route.get(request.leader_id, ()), info.downstream_m)
+        min(
+            shared_downstream_m(
+                event.route_edges, memory.route.get(request.leader_id, ()), info.downstream_m
+            ),
+            1e9,
+        )
         / max(info.d2_m, 1.0),
         zone_cavs / 10.0,
         index / max(len(ctx.junctions) - 1, 1),
@@ -101,9 +106,3 @@ def features(
     out[:] = values
     np.clip(out, 0.0, HIGH, out=out)
     return out
-
-
-def shared_m(route_a: tuple[str, ...], route_b: tuple[str, ...], downstream_m: Mapping[str, float]) -> float:
-    """How far (m) after the junction two routes still share an edge (the start of the last one)."""
-    common = set(route_a).intersection(route_b).intersection(downstream_m)
-    return max((downstream_m[e] for e in common), default=0.0)
