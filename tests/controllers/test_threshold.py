@@ -427,3 +427,68 @@ def test_observe_then_steer_each_follower_is_decide():
 
     assert drive(split=True) == drive(split=False)
     assert of_type([c for cmds in drive(split=True) for c in cmds], SetSpeed)
+
+
+# ---------------------------------------------------------------------- decisions asked of the caller
+def _answered(controller: ThresholdController, obs: Observation, follows: bool):
+    """Run ``decisions`` on ``obs``, answering every request with ``follows``; (requests, commands)."""
+    steps = controller.decisions(obs)
+    requests = []
+    try:
+        request = next(steps)
+        while True:
+            requests.append(request)
+            request = steps.send(follows)
+    except StopIteration as done:
+        return requests, done.value
+
+
+@pytest.mark.parametrize("follows", [True, False])
+def test_decisions_ask_each_join_and_obey_the_answer(follows: bool) -> None:
+    c = ThresholdController(threshold_s=0.5)  # the rule itself would never join at h = 30 s
+    c.reset(context())
+    requests, _ = _answered(c, Observation(0.0, detections=(detect("a", 0.0),)), follows)
+    assert requests == []  # nothing to follow yet
+    obs = Observation(
+        30.0,
+        detections=(detect("b", 30.0),),
+        vehicles={"a": approaching("a", D1 - 30 * V0), "b": approaching("b", D1)},
+    )
+    requests, commands = _answered(c, obs, follows)
+    (request,) = requests
+    assert (request.event.vehicle_id, request.leader_id, request.platoon_leader_id) == ("b", "a", "a")
+    assert request.headway_s == 30.0 and request.member_index == 1
+    assert request.target_time_s == pytest.approx(T0 + 1.0)
+    assert of_type(commands, JoinPlatoon) == ([JoinPlatoon("b", "a", "J1")] if follows else [])
+    assert ("b" in c.active_plans) is follows
+
+
+def test_no_decision_when_the_leader_is_past_the_junction() -> None:
+    c = ThresholdController()
+    c.reset(context())
+    _answered(c, Observation(0.0, detections=(detect("a", 0.0),)), True)
+    requests, commands = _answered(c, Observation(T0 + 1.0, detections=(detect("b", T0 + 1.0),)), True)
+    assert requests == [] and of_type(commands, JoinPlatoon) == []
+
+
+def test_decide_is_decisions_answered_by_the_rule() -> None:
+    obs = [
+        Observation(0.0, detections=(detect("a", 0.0),), vehicles={"a": approaching("a", D1)}),
+        Observation(
+            4.0,
+            detections=(detect("b", 4.0),),
+            vehicles={"a": approaching("a", D1 - 4 * V0), "b": approaching("b", D1)},
+        ),
+    ]
+    by_rule, by_answers = ThresholdController(), ThresholdController()
+    by_rule.reset(context())
+    by_answers.reset(context())
+    for o in obs:
+        expected = by_rule.decide(o)
+        steps = by_answers.decisions(o)
+        try:
+            request = next(steps)
+            while True:
+                request = steps.send(by_answers.admits(request))
+        except StopIteration as done:
+            assert done.value == expected
