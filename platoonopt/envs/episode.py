@@ -22,6 +22,7 @@ import dataclasses
 import shutil
 import tempfile
 import time
+import weakref
 from collections.abc import Generator, Iterator
 from pathlib import Path
 
@@ -36,7 +37,9 @@ from platoonopt.scenario.spec import Scenario, build_scenario
 from platoonopt.sumo.executor import control_context, loop_result, open_loop
 from platoonopt.sumo.loop import ClosedLoop
 
-_RUNNING: list[Episode] = []  # the episode holding this process's libsumo simulation, if any
+#: the episode holding this process's libsumo simulation, if any (weakly: one dropped without
+#: ``close`` closes its simulation when collected)
+_RUNNING: weakref.WeakSet[Episode] = weakref.WeakSet()
 
 
 class Episode:
@@ -61,7 +64,7 @@ class Episode:
         self._decisions: Generator[JoinRequest, bool, list[Command]] | None = None
         self._wall0 = time.perf_counter()
         self.memory = DetectionMemory()
-        _RUNNING.append(self)
+        _RUNNING.add(self)
         try:
             self.built = build_scenario(scenario, self._folder / "build", seed=self.seed)
             self.loop: ClosedLoop = self._stack.enter_context(
@@ -162,7 +165,10 @@ class Episode:
         _release(self)
         shutil.rmtree(self._folder, ignore_errors=True)
 
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):
+            self.close()
+
 
 def _release(episode: Episode) -> None:
-    if episode in _RUNNING:
-        _RUNNING.remove(episode)
+    _RUNNING.discard(episode)

@@ -147,3 +147,19 @@ def test_bad_arguments_name_the_field() -> None:
         CoordinationEnv(controller_params={"threshold_s": 3.0})
     with pytest.raises(ConfigError, match="closing_time_s"):
         CoordinationEnv(controller_params={"closing_time_s": -1.0})
+
+
+def test_an_environment_dropped_without_close_frees_the_simulation() -> None:
+    import gc
+
+    dropped = CoordinationEnv("single-junction", overrides=SHORT)
+    dropped.reset(seed=1)
+    del dropped
+    gc.collect()
+    env = CoordinationEnv("single-junction", overrides=SHORT)
+    try:
+        obs, _ = env.reset(seed=1)
+        assert obs[0] == 1.0
+        env.step(1)
+    finally:
+        env.close()
