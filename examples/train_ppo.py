@@ -1,14 +1,14 @@
 """Train a join policy with PPO (Stable-Baselines3) and compare it with the threshold rule and the MPC.
 
-Trains on ``platoonopt/Junction-v0`` (one step per join decision; reward minus the fuel in kg of all
-vehicles between decisions; every run goes on until each trip that started is done, ``drain_s``)
-with training seeds 100, 101, ... in turn, then runs the learned policy
-(deterministic) on held-out seeds and prints one Markdown table of total fuel per controller: no
-coordination, the learned policy, the threshold rule at the closed-loop optimum r*
-(``threshold_s=auto``) and the MPC, each on the same built scenario and seed. Needs the ``rl`` extra
-(``pip install -e ".[rl]"``: Stable-Baselines3 brings PyTorch).
+Trains on ``platoonopt/Junction-v0`` (one step per join decision; reward minus the fuel of all
+vehicles between decisions, scaled by its running spread; every run goes on until each trip that
+started is done, ``drain_s``) with training seeds 100, 101, ... in turn, then runs the learned
+policy (deterministic) on held-out seeds and prints one Markdown table of total fuel per
+controller: no coordination, the learned policy, joining at every decision, the threshold rule at
+the closed-loop optimum r* (``threshold_s=auto``) and the MPC, each on the same built scenario and
+seed. Needs the ``rl`` extra (``pip install -e ".[rl]"``: Stable-Baselines3 brings PyTorch).
 
-    python examples/train_ppo.py [--timesteps 8192] [--duration-s 600] [--eval-seeds 1,2,3]
+    python examples/train_ppo.py [--timesteps 16384] [--duration-s 600] [--eval-seeds 1,2,3]
 """
 
 from __future__ import annotations
@@ -17,9 +17,11 @@ import argparse
 import statistics
 import sys
 import time
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
+import numpy as np
 
 import platoonopt
 from platoonopt.envs import CoordinationEnv
@@ -29,7 +31,7 @@ TRAIN_SEED0 = 100  # training seeds are TRAIN_SEED0, TRAIN_SEED0 + 1, ...; keep 
 
 
 class TrainingSeeds(gym.Wrapper):
-    """Resets with the next training seed; rewards in kg (PPO's value targets stay near 1)."""
+    """Resets with the next training seed."""
 
     def __init__(self, env: gym.Env, first_seed: int) -> None:
         super().__init__(env)
@@ -39,23 +41,24 @@ class TrainingSeeds(gym.Wrapper):
         self.next_seed += 1
         return self.env.reset(seed=self.next_seed - 1, options=options)
 
-    def step(self, action: Any):
-        obs, reward, terminated, truncated, info = self.env.step(action)
-        return obs, float(reward) / 1000.0, terminated, truncated, info
 
-
-def learned_fuel(model: Any, overrides: dict[str, object], seed: int) -> dict[str, float]:
+def policy_fuel(decide: Callable[[np.ndarray], int], overrides: dict[str, object], seed: int) -> dict:
+    """One episode on ``seed`` with ``decide(observation) -> 1 (join) / 0``: the run's fuel."""
     env = CoordinationEnv("single-junction", overrides=overrides)
     obs, _ = env.reset(seed=seed)
     terminated, joins, steps = False, 0, 0
     while not terminated:
-        action, _state = model.predict(obs, deterministic=True)
-        joins += int(action)
+        action = int(decide(obs))
+        joins += action
         steps += 1
         obs, _reward, terminated, _trunc, _info = env.step(action)
     s = env.result().summary
     env.close()
-    return {"fuel_g": s["total_fuel_g"], "platoons": s["platoons_formed"], "join_share": joins / steps}
+    return {
+        "fuel_g": s["total_fuel_g"],
+        "platoons": s["platoons_formed"],
+        "join_share": joins / max(steps, 1),
+    }
 
 
 def rule_fuel(controller: str, overrides: dict[str, object], seed: int) -> dict[str, float]:
@@ -75,7 +78,7 @@ def _seeds(text: str) -> list[int]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--timesteps", type=int, default=8192, help="decision steps of training (>= 64)")
+    ap.add_argument("--timesteps", type=int, default=16384, help="decision steps of training (>= 64)")
     ap.add_argument("--duration-s", type=float, default=600.0, help="simulated s per episode (60..3600)")
     ap.add_argument("--eval-seeds", type=_seeds, default=[1, 2, 3], help="held-out seeds, below 100")
     ap.add_argument("--seed", type=int, default=0, help="PPO's seed")
@@ -86,25 +89,46 @@ def main(argv: list[str] | None = None) -> int:
         ap.error("--duration-s: expected a value in [60, 3600]")
     try:
         from stable_baselines3 import PPO
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
     except ModuleNotFoundError:
         print('train_ppo.py: needs Stable-Baselines3: pip install -e ".[rl]"', file=sys.stderr)
         return 2
 
     overrides = {"duration_s": args.duration_s, "drain_s": DEFAULT_DRAIN_S}  # every trip ends
-    env = TrainingSeeds(CoordinationEnv("single-junction", overrides=overrides), TRAIN_SEED0)
+    seeds = TrainingSeeds(CoordinationEnv("single-junction", overrides=overrides), TRAIN_SEED0)
+    # one environment (libsumo: one simulation per process); rewards scaled by their running spread
+    env = VecNormalize(DummyVecEnv([lambda: seeds]), norm_obs=False, norm_reward=True, gamma=0.99)
     model = PPO(
-        "MlpPolicy", env, n_steps=256, batch_size=64, n_epochs=10, gamma=0.99, seed=args.seed, device="cpu"
+        "MlpPolicy",
+        env,
+        n_steps=min(512, args.timesteps),
+        batch_size=64,
+        n_epochs=10,
+        gamma=0.99,
+        ent_coef=0.01,
+        seed=args.seed,
+        device="cpu",
     )
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.timesteps)
     train_s = time.perf_counter() - t0
     env.close()
-    episodes = env.next_seed - TRAIN_SEED0
+    episodes = seeds.next_seed - TRAIN_SEED0
 
-    rows: dict[str, list[dict[str, float]]] = {"none": [], "learned (PPO)": [], "threshold r*": [], "mpc": []}
+    def learned(obs: np.ndarray) -> int:
+        return int(model.predict(obs, deterministic=True)[0])
+
+    rows: dict[str, list[dict[str, float]]] = {
+        "none": [],
+        "learned (PPO)": [],
+        "join every request": [],
+        "threshold r*": [],
+        "mpc": [],
+    }
     for seed in args.eval_seeds:
         rows["none"].append(rule_fuel("none", overrides, seed))
-        rows["learned (PPO)"].append(learned_fuel(model, overrides, seed))
+        rows["learned (PPO)"].append(policy_fuel(learned, overrides, seed))
+        rows["join every request"].append(policy_fuel(lambda obs: 1, overrides, seed))
         rows["threshold r*"].append(rule_fuel("threshold", {**overrides, "threshold_s": "auto"}, seed))
         rows["mpc"].append(rule_fuel("mpc", overrides, seed))
 

@@ -30,6 +30,7 @@ FEATURES: tuple[tuple[str, float], ...] = (
     ("meet_speed_rel", 5.0),  # mean speed that meets the scheduled arrival / V̂f (> 1: cannot)
     ("shared_frac", 5.0),  # how far both routes run together after the junction / D2 (5: to the end)
     ("zone_cavs", 5.0),  # CAVs detected at the junction and not past it (nor gone) / 10
+    ("network_cavs", 5.0),  # CAVs in the network now / 50 (how much fuel the next interval burns)
     ("junction_frac", 1.0),  # the junction's index / (number of junctions − 1)
     ("time_frac", 2.0),  # observation time / the run's duration
 )
@@ -100,6 +101,7 @@ def features(
         )
         / max(info.d2_m, 1.0),
         zone_cavs / 10.0,
+        len(obs.vehicles) / 50.0,
         index / max(len(ctx.junctions) - 1, 1),
         obs.time_s / max(duration_s, 1.0),
     )
