@@ -101,6 +101,7 @@ class CoordinationEnv(gym.Env[np.ndarray, Any]):
         super().reset(seed=seed)
         run_seed = int(seed) if seed is not None else int(self.np_random.integers(0, MAX_SEED))
         self._close_episode()
+        self.episode = None
         controller = ThresholdController(**self.controller_params)
         controller.name = "agent"  # the run's result names who decided
         self.episode = Episode(self.scenario, controller, run_seed)
