@@ -40,24 +40,26 @@ def register(subparsers: Any) -> None:
     output.add_argument("--markdown", action="store_true", help="print the Markdown page")
     parser.add_argument("--out", metavar="DIR", help="keep the runs and write validation.json/.md here")
     parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    parser.add_argument(
+        "--report",
+        action="store_true",
+        help="run nothing: rebuild the pages of the validation saved in --out",
+    )
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from platoonopt.experiments.validate import validate
     from platoonopt.experiments.validate_report import markdown
-    from platoonopt.params import parse_set_options
 
-    result = validate(
-        quick=args.quick,
-        cases=args.cases,
-        seeds=args.seeds,
-        overrides=dict(parse_set_options(args.overrides)),
-        workers=options.workers(args),
-        dask_address=args.dask,
-        out=args.out,
-        progress=not args.quiet,
-    )
+    if args.report:
+        from platoonopt.errors import ConfigError
+        from platoonopt.experiments.validate_report import report
+
+        if args.out is None:
+            raise ConfigError("--report", "needs --out, the folder of a saved validation")
+        result = report(args.out)
+    else:
+        result = _validate(args)
     if args.json:
         print(result.to_json())
     elif args.markdown:
@@ -68,6 +70,22 @@ def run(args: argparse.Namespace) -> int:
             print(f"saved to {args.out}")
     sys.stdout.flush()
     return 0
+
+
+def _validate(args: argparse.Namespace) -> Any:
+    from platoonopt.experiments.validate import validate
+    from platoonopt.params import parse_set_options
+
+    return validate(
+        quick=args.quick,
+        cases=args.cases,
+        seeds=args.seeds,
+        overrides=dict(parse_set_options(args.overrides)),
+        workers=options.workers(args),
+        dask_address=args.dask,
+        out=args.out,
+        progress=not args.quiet,
+    )
 
 
 __all__ = ["register", "run"]

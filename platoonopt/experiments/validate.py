@@ -37,6 +37,7 @@ from platoonopt.errors import ConfigError, SimulationError
 from platoonopt.experiments.verdicts import Interval, t_interval
 from platoonopt.files import atomic_write_text, jsonable, temporary_folder
 from platoonopt.params import DEFAULT_DRAIN_S
+from platoonopt.provenance import provenance
 from platoonopt.resources import examples_dir
 from platoonopt.sweep.backends import check_workers
 
@@ -144,6 +145,13 @@ class CaseResult:
     def passed(self) -> bool:
         return self.lost_share is not None and self.lost_share <= LOST_SHARE_TARGET
 
+    @property
+    def loss_significant(self) -> bool:
+        """Whether r* is worse than the best grid threshold beyond the seeds' spread (the seed-paired
+        interval of the loss lies above zero). The best of a grid is the minimum of noisy means, so a
+        flat optimum gives a positive loss even where r* is as good."""
+        return bool(self.lost_g.low > 0.0)
+
     def as_dict(self) -> dict[str, Any]:
         return jsonable(
             {
@@ -162,6 +170,7 @@ class CaseResult:
                 "lost_g": {"mean": self.lost_g.mean, "low": self.lost_g.low, "high": self.lost_g.high},
                 "lost_share": self.lost_share,
                 "passed": self.passed,
+                "loss_significant": self.loss_significant,
                 "fuel_by_threshold_g": {f"{r:g}": v for r, v in self.fuel_by_threshold_g.items()},
             }
         )
@@ -212,6 +221,7 @@ class ValidationResult:
                     f"at_r*_{c.unit}": c.fuel_at_analytic_g,
                     "lost_share_%": None if c.lost_share is None else 100.0 * c.lost_share,
                     "passed": c.passed,
+                    "loss_significant": c.loss_significant,
                 }
             )
         return pd.DataFrame(rows)
@@ -275,7 +285,12 @@ def validate(
         quick=quick,
         grid_s=grid,
         seeds=n_seeds,
-        inputs={"cases": [c.name for c in chosen], "overrides": extra, "duration_s": DURATION_S},
+        inputs={
+            "cases": [c.name for c in chosen],
+            "overrides": extra,
+            "duration_s": DURATION_S,
+            "provenance": provenance(),
+        },
     )
     if out is not None:
         result.save(out)

@@ -1,7 +1,10 @@
-"""The Markdown page of a validation (``validation.md``): what ran, the table, and per-case fuel by r."""
+"""The Markdown page of a validation (``validation.md``): what ran, the table, and per-case fuel by r;
+and :func:`report`, which rebuilds a validation from the runs saved in its folder."""
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from platoonopt.experiments.verdicts import CONFIDENCE, fmt_num
@@ -9,7 +12,7 @@ from platoonopt.experiments.verdicts import CONFIDENCE, fmt_num
 if TYPE_CHECKING:
     from platoonopt.experiments.validate import CaseResult, ValidationResult
 
-__all__ = ["markdown", "summary_rows"]
+__all__ = ["markdown", "report", "summary_rows"]
 
 _HEADER = (
     "case",
@@ -22,6 +25,7 @@ _HEADER = (
     "lost (seed-paired CI)",
     "lost share",
     "≤ target",
+    "r* worse beyond the spread",
 )
 
 
@@ -45,6 +49,7 @@ def _row(c: CaseResult) -> tuple[str, ...]:
         lost,
         share,
         "yes" if c.passed else "no",
+        "yes" if c.loss_significant else "no",
     )
 
 
@@ -60,21 +65,29 @@ def markdown(result: ValidationResult) -> str:
     from platoonopt.experiments.validate import DURATION_S, LOST_SHARE_TARGET
     from platoonopt.provenance import provenance
 
-    prov = provenance()
+    prov = dict(result.inputs.get("provenance") or provenance())
     mode = "quick" if result.quick else "full"
     grid = ", ".join(f"{r:g}" for r in result.grid_s)
+    made = (
+        f"Made by platoonopt {prov.get('platoonopt_version', '?')} at commit {prov.get('git_commit', '?')}"
+        f" with SUMO {prov.get('sumo_version', '?')}"
+    )
+    runs_fp = result.inputs.get("runs_code_fingerprint")
+    if runs_fp is not None and runs_fp != prov.get("code_fingerprint"):
+        made += f"; the runs were made by the code with fingerprint {runs_fp}"
     lines = [
         f"# Validation ({mode}): the analytic threshold against the simulated best",
         "",
-        f"Made by platoonopt {prov.get('platoonopt_version', '?')} at commit {prov.get('git_commit', '?')}"
-        f" with SUMO {prov.get('sumo_version', '?')}.",
+        made + ".",
         "",
         f"Every case: no coordination, the threshold rule at r = {grid} s and at the analytic r* (each "
         f"junction's closed-loop threshold), {result.seeds} seeds, {DURATION_S:g} s of demand, every trip "
         "driven to its end. Fuel is the seed mean of total fuel. Lost share = (F(r*) − F(best)) / "
         f"(F(none) − F(best)); target ≤ {100 * LOST_SHARE_TARGET:g} %. 'best r, CI range' spans the grid "
         f"thresholds whose seed-paired difference to the best has a {CONFIDENCE:.0%} t interval "
-        "containing 0.",
+        "containing 0; 'r* worse beyond the spread' says whether the seed-paired interval of the loss lies "
+        "above 0 (the best of a grid is the minimum of noisy means, so a flat optimum shows a loss even "
+        "where r* is as good).",
         "",
         "| " + " | ".join(_HEADER) + " |",
         "|" + "---|" * len(_HEADER),
@@ -91,3 +104,49 @@ def markdown(result: ValidationResult) -> str:
     lines += ["", "## Cases", ""]
     lines += [f"- `{c.name}`: {c.description} (scenario `{c.scenario}`)." for c in result.cases]
     return "\n".join(lines) + "\n"
+
+
+def report(out: str | os.PathLike[str]) -> ValidationResult:
+    """Rebuild the validation saved in ``out`` from its cases' results tables, running nothing, and
+    write ``validation.json`` and ``validation.md`` again. What ran (quick, seeds, overrides, the
+    provenance of the runs) is read from the ``validation.json`` already there."""
+    import json
+
+    import pandas as pd
+
+    from platoonopt.errors import ConfigError
+    from platoonopt.experiments.validate import CASES, ValidationResult, summarise
+
+    folder = Path(out)
+    saved = folder / "validation.json"
+    if not saved.is_file():
+        raise ConfigError("--out", f"{folder} holds no validation.json to report on")
+    before = json.loads(saved.read_text())
+    by_name = {c.name: c for c in CASES}
+    results = []
+    for name in before["inputs"]["cases"]:
+        table = pd.read_parquet(folder / "cases" / name / "results.parquet")
+        keys = [k for k in table.columns if k.startswith("threshold_s.")]
+        per_junction = table[keys].notna().all(axis=1) & (table["controller"] == "threshold")
+        r_by_junction = {k.split(".", 1)[1]: float(table.loc[per_junction, k].iloc[0]) for k in keys}
+        results.append(summarise(by_name[name], table, before["grid_s"], r_by_junction))
+    inputs = dict(before["inputs"])
+    inputs["runs_code_fingerprint"] = _runs_fingerprint(folder / "cases" / inputs["cases"][0] / "runs")
+    result = ValidationResult(
+        cases=tuple(results),
+        quick=bool(before["quick"]),
+        grid_s=tuple(float(r) for r in before["grid_s"]),
+        seeds=int(before["seeds"]),
+        inputs=inputs,
+    )
+    result.save(folder)
+    return result
+
+
+def _runs_fingerprint(runs: Path) -> str:
+    """The code fingerprint the saved runs were made with (``run.json``'s ``code``)."""
+    import json
+
+    for path in sorted(runs.glob("*/run.json")):
+        return str(json.loads(path.read_text()).get("code", "?"))
+    return "?"

@@ -27,3 +27,18 @@ def test_validate_json_and_markdown(tmp_path, capsys):
     page = capsys.readouterr().out
     assert page.startswith("# Validation (quick)") and "| single-junction-d2-500 |" in page
     assert page == (tmp_path / "validation.md").read_text()
+    # --report rebuilds the same cases from the saved tables without running anything.
+    runs = sorted((tmp_path / "cases" / "single-junction-d2-500" / "runs").iterdir())
+    assert main(["validate", "--report", "--out", str(tmp_path), "--json"]) == 0
+    rebuilt = json.loads(capsys.readouterr().out)
+    assert rebuilt["cases"] == payload["cases"]
+    assert sorted((tmp_path / "cases" / "single-junction-d2-500" / "runs").iterdir()) == runs
+    assert "loss_significant" in rebuilt["cases"][0]
+
+
+def test_report_without_a_saved_validation_is_one_line(tmp_path, capsys):
+    assert main(["validate", "--report", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "validation.json" in err[0]
+    assert main(["validate", "--report"]) == 2
+    assert "--report" in capsys.readouterr().err
