@@ -21,7 +21,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     parser.add_argument("--quick", action="store_true", help="fewer points and shorter simulations")
     add_workers_options(parser)
     parser.add_argument("--seeds", type=int, default=3, metavar="N", help="seeds per point (at least 3)")
-    parser.add_argument("--only", metavar="FIGS", help="comma-separated subset: fig3,fig4a,fig4b,fig5,fig6")
+    parser.add_argument(
+        "--only",
+        metavar="FIGS",
+        help="comma-separated subset: fig3,fig4a,fig4b,fig5,fig6; or 'electric' alone: the electric-truck "
+        "study (SUMO's drafting physics, D2 = 500-5000 m and I-210, r = 0-80 s and r*, 120 runs)",
+    )
     parser.add_argument("--estimate", action="store_true", help="only print the expected wall time")
     parser.add_argument("--html", metavar="FILE.html", help="also write the findings and figures as one page")
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -35,6 +40,8 @@ def handle(args: argparse.Namespace) -> int:
 
     only = _only(args.only)
     check_output_folder("--out", args.out)
+    if only is not None and ELECTRIC in only:
+        return _electric(args, only)
     html_path = html_file(args.html)
     if args.estimate:
         estimate_reproduction(args.out, quick=args.quick, workers=workers(args), seeds=args.seeds, only=only)
@@ -55,6 +62,28 @@ def handle(args: argparse.Namespace) -> int:
         atomic_write_text(html_path, reproduction_page(result))
     for f in result.findings:
         print(f"[{f.verdict:>6}] {f.figure}: {f.claim}")
+    print(result.report_path)
+    return 0
+
+
+ELECTRIC = "electric"
+
+
+def _electric(args: argparse.Namespace, only: list[str]) -> int:
+    """``--only electric``: the electric-truck study (:mod:`platoonopt.experiments.electric`)."""
+    from platoonopt.errors import ConfigError
+    from platoonopt.experiments.electric import run_study
+
+    if len(only) > 1:
+        raise ConfigError("--only", "electric runs alone, not with figure names")
+    for flag, given in (("--quick", args.quick), ("--estimate", args.estimate), ("--html", args.html)):
+        if given:
+            raise ConfigError(flag, "not available with --only electric (the study has one size)")
+    result = run_study(
+        args.out, seeds=args.seeds, workers=workers(args), dask=args.dask, progress=not args.quiet
+    )
+    for f in result.findings:
+        print(f"[{f.verdict:>12}] {f.figure}: {f.claim}")
     print(result.report_path)
     return 0
 

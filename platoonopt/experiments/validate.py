@@ -46,9 +46,12 @@ __all__ = [
     "LOST_SHARE_TARGET",
     "QUICK_GRID_S",
     "CaseResult",
+    "CaseRuns",
     "ValidationCase",
     "ValidationResult",
     "case_names",
+    "metric_by_seed",
+    "summarise",
     "validate",
 ]
 
@@ -261,7 +264,7 @@ def validate(
     grid = QUICK_GRID_S if quick else FULL_GRID_S
     extra = dict(overrides or {})
     # Every case's parameters and r* are checked before the first run, so bad input leaves nothing.
-    runners = [_CaseRuns(case, extra, n_seeds, grid, workers, dask_address, progress) for case in chosen]
+    runners = [CaseRuns(case, extra, n_seeds, grid, workers, dask_address, progress) for case in chosen]
     plans = [runner.plan() for runner in runners]
     results = []
     for runner, plan in zip(runners, plans, strict=True):
@@ -291,7 +294,9 @@ def _chosen(names: Sequence[str] | None) -> tuple[ValidationCase, ...]:
 
 
 @dataclass(frozen=True)
-class _CaseRuns:
+class CaseRuns:
+    """The runs of one case: its parameters and r* (:meth:`plan`), its sweep (:meth:`table`)."""
+
     case: ValidationCase
     extra: Mapping[str, Any]
     seeds: int
@@ -314,6 +319,10 @@ class _CaseRuns:
         return {j: t.optimal_threshold_s for j, t in scenario_thresholds(scen).junctions.items()}
 
     def run(self, r_by_junction: Mapping[str, float], out: Path | None) -> CaseResult:
+        return summarise(self.case, self.table(r_by_junction, out), self.grid_s, r_by_junction)
+
+    def table(self, r_by_junction: Mapping[str, float], out: Path | None) -> pd.DataFrame:
+        """The case's sweep table (``none``, the grid, and r* with per-junction keys); every run ok."""
         from platoonopt.sweep.run import sweep
 
         r_star = {f"threshold_s.{j}": [r] for j, r in r_by_junction.items()}
@@ -342,7 +351,7 @@ class _CaseRuns:
             raise SimulationError(
                 f"case {self.case.name}: {len(bad)} of {len(table)} runs failed: {first}{again}"
             )
-        return summarise(self.case, table, self.grid_s, r_by_junction)
+        return table
 
 
 def summarise(
@@ -351,7 +360,7 @@ def summarise(
     """The case result from its sweep table (``none``, the grid, and the r* run with per-junction keys)."""
     metric = "total_energy_wh" if "total_energy_wh" in table.columns else "total_fuel_g"
     unit = "wh" if metric == "total_energy_wh" else "g"
-    by_seed = _fuel_by_seed(table, metric, grid_s, r_by_junction)
+    by_seed = metric_by_seed(table, metric, grid_s, r_by_junction)
     means = by_seed.mean()
     grid_cols = [float(r) for r in grid_s]
     best = min(grid_cols, key=lambda r: (means[r], r))
@@ -382,7 +391,7 @@ def summarise(
     )
 
 
-def _fuel_by_seed(
+def metric_by_seed(
     table: pd.DataFrame, metric: str, grid_s: Sequence[float], r_by_junction: Mapping[str, float]
 ) -> pd.DataFrame:
     """Seeds × policies (``none``, each grid r, ``r*``) of ``metric``."""
