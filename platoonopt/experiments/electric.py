@@ -53,6 +53,7 @@ from platoonopt.experiments.verdicts import SLOPE_TEST, Interval, Verdict, fmt_n
 __all__ = [
     "CASES",
     "GRID_S",
+    "QUESTIONS",
     "SEEDS",
     "CaseData",
     "ElectricStudy",
@@ -191,38 +192,38 @@ class CaseData:
         return energy_by_seed(self.table, self.r_by_junction_s)
 
 
+#: The three questions, each a rule and the case it is asked of.
+CLAIM_RISES = "battery energy rises with the threshold"
+CLAIM_OPTIMUM = "an interior optimal threshold (neither 0 nor the grid top) beats both ends"
+CLAIM_R_STAR = "the analytic r* finds the simulated optimum"
+QUESTIONS: tuple[tuple[str, str], ...] = (
+    (CLAIM_RISES, RISES_CASE),
+    (CLAIM_OPTIMUM, OPTIMUM_CASE),
+    (CLAIM_R_STAR, OPTIMUM_CASE),
+)
+
+
 def study_findings(cases: Mapping[str, CaseData]) -> tuple[Finding, ...]:
-    """The three rules: rises at D2 = 500 m, interior optimum at 1000 m, r* finds it (then every case)."""
-
-    def row(name: str, claim: str, v: Verdict) -> Finding:
-        return Finding(name, claim, v.ours, v.verdict, v.test, v.seeds)
-
-    def missing(name: str, claim: str, test: str) -> Finding:
-        return Finding(name, claim, f"{name} was not run", "n/a", test, 0)
-
+    """The three questions (:data:`QUESTIONS`: rises at D2 = 500 m, an interior optimum at 1000 m,
+    r* finds it) first, then each rule on every other case; a case not run gives ``n/a``."""
+    rules = {
+        CLAIM_RISES: (SLOPE_TEST, lambda d: energy_rises(d.by_seed())),
+        CLAIM_OPTIMUM: (OPTIMUM_TEST, lambda d: interior_optimum(d.by_seed())),
+        CLAIM_R_STAR: (R_STAR_TEST, lambda d: r_star_finds_best(d.by_seed(), d.r_star_s)),
+    }
+    known = [c.name for c in CASES]
+    names = known + [n for n in cases if n not in known]
+    asked = list(QUESTIONS) + [(claim, n) for claim, case in QUESTIONS[:2] for n in names if n != case]
+    asked += [(CLAIM_R_STAR, n) for n in names if n != OPTIMUM_CASE]
     rows = []
-    claim_a = "battery energy rises with the threshold"
-    claim_b = "an interior optimal threshold (neither 0 nor the grid top) beats both ends"
-    claim_c = "the analytic r* finds the simulated optimum"
-    data = cases.get(RISES_CASE)
-    rows.append(
-        row(RISES_CASE, claim_a, energy_rises(data.by_seed()))
-        if data
-        else missing(RISES_CASE, claim_a, SLOPE_TEST)
-    )
-    data = cases.get(OPTIMUM_CASE)
-    if data:
-        rows.append(row(OPTIMUM_CASE, claim_b, interior_optimum(data.by_seed())))
-    else:
-        rows.append(missing(OPTIMUM_CASE, claim_b, OPTIMUM_TEST))
-    names = [c.name for c in CASES] + [n for n in cases if n not in {c.name for c in CASES}]
-    order = [OPTIMUM_CASE] + [n for n in names if n != OPTIMUM_CASE]
-    for name in order:
+    for claim, name in asked:
+        test, rule = rules[claim]
         data = cases.get(name)
         if data is None:
-            rows.append(missing(name, claim_c, R_STAR_TEST))
+            rows.append(Finding(name, claim, f"{name} was not run", "n/a", test, 0))
         else:
-            rows.append(row(name, claim_c, r_star_finds_best(data.by_seed(), data.r_star_s)))
+            v = rule(data)
+            rows.append(Finding(name, claim, v.ours, v.verdict, v.test, v.seeds))
     return tuple(rows)
 
 

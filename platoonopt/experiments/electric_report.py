@@ -69,10 +69,9 @@ def markdown(
     figures: Sequence[str] = (),
 ) -> str:
     """The report: header facts, the verdicts, energy by threshold per case, the figure, the cases."""
-    from platoonopt.experiments.electric import GRID_S
+    from platoonopt.experiments.electric import GRID_S, QUESTIONS
     from platoonopt.experiments.validate import DURATION_S, LOST_SHARE_TARGET
 
-    counts = ", ".join(f"{sum(f.verdict == v for f in found)} {v}" for v in VERDICTS if v != "partly")
     grid = ", ".join(f"{r:g}" for r in GRID_S)
     out = ["# Electric trucks: what SUMO's own drafting physics says", ""]
     out += [f"- {k}: {v}" for k, v in meta]
@@ -87,14 +86,14 @@ def markdown(
         "",
         "## Verdicts",
         "",
-        f"{len(found)} rows: {counts}.",
+        f"The three questions: {_counts(found[: len(QUESTIONS)])}.",
         "",
-        "| # | Case | Claim | We find | Test | Seeds | Verdict |",
-        "|---|---|---|---|---|---|---|",
+        *_findings_md(found[: len(QUESTIONS)], 1),
+        "",
+        f"The same rules on the other cases: {_counts(found[len(QUESTIONS) :])}.",
+        "",
+        *_findings_md(found[len(QUESTIONS) :], len(QUESTIONS) + 1),
     ]
-    for i, f in enumerate(found, 1):
-        cells = [str(i), f.figure, f.claim, f.ours, f.test, str(f.seeds), f"**{f.verdict}**"]
-        out.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
     out += [
         "",
         f"Every interval is the {CONFIDENCE:.0%} t interval of the mean over seeds of a per-seed statistic "
@@ -118,6 +117,18 @@ def markdown(
         out.append(f"- `{name}`: {d.case.description} (scenario `{d.case.scenario}`); analytic r*: {rs}.")
     out += ["", "Data: `runs.csv` (one row per run, its case in `case`), `findings.csv` (the verdicts).", ""]
     return "\n".join(out)
+
+
+def _counts(found: Sequence[Finding]) -> str:
+    return ", ".join(f"{sum(f.verdict == v for f in found)} {v}" for v in VERDICTS if v != "partly")
+
+
+def _findings_md(found: Sequence[Finding], first: int) -> list[str]:
+    lines = ["| # | Case | Claim | We find | Test | Seeds | Verdict |", "|---|---|---|---|---|---|---|"]
+    for i, f in enumerate(found, first):
+        cells = [str(i), f.figure, f.claim, f.ours, f.test, str(f.seeds), f"**{f.verdict}**"]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return lines
 
 
 def energy_tables_md(cases: Mapping[str, CaseData]) -> list[str]:

@@ -25,6 +25,10 @@ _HEADER = (
 )
 
 
+#: A case's unit (``CaseResult.unit``) as the page writes it.
+UNIT_TEXT = {"g": "g", "wh": "Wh"}
+
+
 def summary_rows(result: ValidationResult) -> list[tuple[str, ...]]:
     """One row of cells per case (fuel in the case's unit, g or Wh)."""
     return [_row(c) for c in result.cases]
@@ -32,16 +36,17 @@ def summary_rows(result: ValidationResult) -> list[tuple[str, ...]]:
 
 def _row(c: CaseResult) -> tuple[str, ...]:
     share = "undefined" if c.lost_share is None else f"{100.0 * c.lost_share:.1f} %"
-    lost = f"{fmt_num(c.lost_g.mean)} [{fmt_num(c.lost_g.low)}, {fmt_num(c.lost_g.high)}] {c.unit}"
+    unit = UNIT_TEXT.get(c.unit, c.unit)
+    lost = f"{fmt_num(c.lost_g.mean)} [{fmt_num(c.lost_g.low)}, {fmt_num(c.lost_g.high)}] {unit}"
     lo, hi = c.best_r_range_s
     return (
         c.name,
         _r_text(c),
         f"{c.best_r_s:g}",
         f"{lo:g}–{hi:g}",
-        f"{c.fuel_none_g:,.0f} {c.unit}".replace(",", " "),
-        f"{c.fuel_best_g:,.0f} {c.unit}".replace(",", " "),
-        f"{c.fuel_at_analytic_g:,.0f} {c.unit}".replace(",", " "),
+        f"{c.fuel_none_g:,.0f} {unit}".replace(",", " "),
+        f"{c.fuel_best_g:,.0f} {unit}".replace(",", " "),
+        f"{c.fuel_at_analytic_g:,.0f} {unit}".replace(",", " "),
         lost,
         share,
         "yes" if c.passed else "no",
@@ -71,7 +76,8 @@ def markdown(result: ValidationResult) -> str:
         "",
         f"Every case: no coordination, the threshold rule at r = {grid} s and at the analytic r* (each "
         f"junction's closed-loop threshold), {result.seeds} seeds, {DURATION_S:g} s of demand, every trip "
-        "driven to its end. Fuel is the seed mean of total fuel. Lost share = (F(r*) − F(best)) / "
+        "driven to its end. Fuel is the seed mean of total fuel (g), or of battery energy (Wh) with the "
+        "electric powertrain. Lost share = (F(r*) − F(best)) / "
         f"(F(none) − F(best)); target ≤ {100 * LOST_SHARE_TARGET:g} %. 'best r, CI range' spans the grid "
         f"thresholds whose seed-paired difference to the best has a {CONFIDENCE:.0%} t interval "
         "containing 0.",
@@ -80,7 +86,8 @@ def markdown(result: ValidationResult) -> str:
         "|" + "---|" * len(_HEADER),
     ]
     lines += ["| " + " | ".join(row) + " |" for row in summary_rows(result)]
-    lines += ["", "## Fuel by threshold", ""]
+    units = sorted({UNIT_TEXT.get(c.unit, c.unit) for c in result.cases})
+    lines += ["", f"## Fuel by threshold ({', '.join(units)})", ""]
     header = ["case", "none", *(f"r = {r:g} s" for r in result.grid_s), "r*"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for c in result.cases:

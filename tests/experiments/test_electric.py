@@ -14,6 +14,7 @@ from platoonopt.errors import ConfigError
 from platoonopt.experiments.electric import (
     CASES,
     GRID_S,
+    QUESTIONS,
     CaseData,
     energy_by_seed,
     energy_rises,
@@ -118,12 +119,14 @@ def test_findings_name_their_test_and_seeds_and_a_missing_case_is_n_a():
         "single-junction-d2-1000",
         "single-junction-d2-1000",
     ]
-    assert len(rows) == 2 + len(CASES)
+    assert len(rows) == 3 * len(CASES)  # the three questions, then each rule on every other case
     assert all(r.test and r.seeds == 3 for r in rows if r.figure != "i210")
     assert rows[0].verdict == "yes"  # the bowl's far side (80 s) lifts the slope on every seed
     assert rows[1].verdict == "yes"
-    last = rows[-1]
-    assert last.figure == "i210" and last.verdict == "n/a" and last.seeds == 0
+    assert [r.claim for r in rows[:3]] == [claim for claim, _ in QUESTIONS]
+    assert {(r.figure, r.claim) for r in rows} == {(c.name, claim) for c in CASES for claim, _ in QUESTIONS}
+    i210 = [r for r in rows if r.figure == "i210"]
+    assert len(i210) == 3 and all(r.verdict == "n/a" and r.seeds == 0 for r in i210)
 
 
 def test_cli_bad_input_is_a_one_line_error_and_writes_nothing(tmp_path):
@@ -166,4 +169,4 @@ def test_a_short_real_study_writes_its_report_in_wh_and_is_resumable(tmp_path):
     assert {p.name for p in first.figures} == {"electric.png", "electric.svg"}
     csv = pd.read_csv(tmp_path / "runs.csv")
     assert set(csv["case"]) == {"single-junction-d2-500"} and "total_energy_wh" in csv.columns
-    assert len(pd.read_csv(tmp_path / "findings.csv")) == 2 + len(CASES)
+    assert len(pd.read_csv(tmp_path / "findings.csv")) == 3 * len(CASES)

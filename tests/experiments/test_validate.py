@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import pandas as pd
 import pytest
@@ -78,6 +79,18 @@ def test_no_saving_to_lose_passes_only_when_r_star_costs_nothing():
     costly = summarise(CASE, table({**flat, "r*": [103, 104, 102]}, 10.0), GRID, {"J1": 10.0})
     assert costly.lost_share is None and not costly.passed
     assert costly.as_dict()["lost_share"] is None
+
+
+def test_an_electric_case_is_judged_on_battery_energy_and_written_in_wh():
+    from platoonopt.experiments.validate import ValidationResult
+    from platoonopt.experiments.validate_report import markdown
+
+    energy = {"none": [100, 102, 98], 0.0: [100, 102, 98], 10.0: [90, 92, 88], 20.0: [95, 97, 93]}
+    frame = table({**energy, "r*": [90, 92, 88]}).rename(columns={"total_fuel_g": "total_energy_wh"})
+    c = summarise(CASE, frame, GRID, {"J1": 15.0})
+    assert c.unit == "wh" and c.best_r_s == 10.0 and c.passed
+    page = markdown(ValidationResult(cases=(c,), quick=True, grid_s=GRID, seeds=3))
+    assert "| 90 Wh |" in page and "## Fuel by threshold (Wh)" in page and not re.search(r"\bwh\b", page)
 
 
 def test_the_cases_are_the_stated_set():
