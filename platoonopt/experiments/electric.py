@@ -285,6 +285,6 @@ def run_study(
     wall = time.monotonic() - start
     found = study_findings(data)
     shown: int | str = n_workers if dask is None else "dask"
-    report, figures = write_outputs(folder, data, found, wall, shown, seeds)
+    report, figures = write_outputs(folder, data, found, wall, shown, seeds, overrides)
     stream.write(f"electric: {report} ({format_duration(wall)})\n")
     return ElectricStudy(data, found, report, figures, wall, shown)

@@ -16,10 +16,26 @@ from platoonopt.progress import format_duration
 if TYPE_CHECKING:
     from platoonopt.experiments.electric import CaseData
 
-__all__ = ["COMMAND", "energy_tables_md", "markdown", "write_outputs"]
+__all__ = ["COMMAND", "command_text", "energy_tables_md", "markdown", "write_outputs"]
 
 #: The command that makes the study (``OUT`` is the output folder).
 COMMAND = "platoonopt reproduce --only electric --workers 2 --out OUT"
+
+
+def command_text(seeds: int, cases: Sequence[str], overrides: Mapping[str, object]) -> str:
+    """The command that made a study with these seeds, or the call for other cases or parameters."""
+    from platoonopt.experiments.electric import CASES, SEEDS
+
+    if list(cases) != [c.name for c in CASES] or overrides:
+        shown = ", ".join(f"{k}={v}" for k, v in overrides.items()) or "none"
+        return (
+            f"`platoonopt.experiments.electric.run_study` with seeds={seeds}, cases "
+            f"{', '.join(cases)} and overrides {shown}"
+        )
+    more = "" if seeds == SEEDS else f" --seeds {seeds}"
+    return f"`{COMMAND.replace(' --out', more + ' --out')}` (saved runs in `OUT/cases/<case>/` are reused)"
+
+
 FIGURE = "electric"
 
 
@@ -30,6 +46,7 @@ def write_outputs(
     wall_s: float,
     workers: int | str,
     seeds: int,
+    overrides: Mapping[str, object] | None = None,
 ) -> tuple[Path, tuple[Path, ...]]:
     """Write every file of the study into ``folder``: (report path, figure files)."""
     from platoonopt import __version__
@@ -46,7 +63,7 @@ def write_outputs(
     figures = tuple(save_figure(fig, folder / FIGURE, ("png", "svg")))
     sim_s = float(pd.to_numeric(runs.get("wall_time_s"), errors="coerce").fillna(0.0).sum())
     meta = [
-        ("Command", f"`{COMMAND}` (saved runs in `OUT/cases/<case>/` are reused)"),
+        ("Command", command_text(seeds, list(cases), dict(overrides or {}))),
         (
             "Runs",
             f"{len(runs)} simulations ({int((runs['status'] != 'ok').sum())} failed), seeds 0–{seeds - 1}",

@@ -23,6 +23,7 @@ from platoonopt.experiments.electric import (
     run_study,
     study_findings,
 )
+from platoonopt.experiments.electric_report import command_text
 
 OFFSETS = (0.0, 40_000.0, -30_000.0)  # the demand differs by seed; the rules pair it away
 WIGGLE = (0.0, 3.0, -3.0)
@@ -129,6 +130,15 @@ def test_findings_name_their_test_and_seeds_and_a_missing_case_is_n_a():
     assert len(i210) == 3 and all(r.verdict == "n/a" and r.seeds == 0 for r in i210)
 
 
+def test_the_report_names_the_command_that_made_it():
+    names = [c.name for c in CASES]
+    assert command_text(3, names, {}).startswith(
+        "`platoonopt reproduce --only electric --workers 2 --out OUT`"
+    )
+    assert "--workers 2 --seeds 6 --out OUT`" in command_text(6, names, {})
+    assert "run_study` with seeds=3, cases i210 and overrides none" in command_text(3, ["i210"], {})
+
+
 def test_cli_bad_input_is_a_one_line_error_and_writes_nothing(tmp_path):
     for extra in (
         ["--only", "electric,fig3"],
@@ -165,7 +175,7 @@ def test_a_short_real_study_writes_its_report_in_wh_and_is_resumable(tmp_path):
     assert (frame_["none"] > 0).all()
     report = (tmp_path / "report.md").read_text()
     assert "| single-junction-d2-500 |" in report and "(Wh)" in report and "(kWh)" in report
-    assert "platoonopt reproduce --only electric" in report
+    assert "run_study` with seeds=3, cases single-junction-d2-500 and overrides duration_s=120.0" in report
     assert {p.name for p in first.figures} == {"electric.png", "electric.svg"}
     csv = pd.read_csv(tmp_path / "runs.csv")
     assert set(csv["case"]) == {"single-junction-d2-500"} and "total_energy_wh" in csv.columns
