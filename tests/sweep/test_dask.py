@@ -68,8 +68,9 @@ def test_dask_client_object_and_resume(tmp_path, cluster):
         ("compare", "single-junction"),
         ("validate", "--quick"),
         ("reproduce", "--quick"),
+        ("reproduce", "--only", "electric"),
     ],
-    ids=lambda a: a[0],
+    ids=lambda a: "-".join(a[:3:2]),
 )
 def test_an_unreachable_scheduler_is_one_line_and_leaves_no_folder(argv, tmp_path, capsys):
     from platoonopt.cli import main
