@@ -2,7 +2,7 @@
 platoon saving over it, and the price of joining late by chasing.
 
 Used by the optimal pairing (:mod:`platoonopt.controllers.pairing`); each function takes the
-junction's :class:`~platoonopt.controllers.pairing.PairingSettings`.
+junction's :class:`~platoonopt.controllers.pairing_settings.PairingSettings`.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 if TYPE_CHECKING:
-    from platoonopt.controllers.pairing import PairingSettings
+    from platoonopt.controllers.pairing_settings import PairingSettings
 
 
 def route_after_junction(route: Sequence[str], downstream_m: Mapping[str, float]) -> tuple[str, ...]:
@@ -89,8 +89,16 @@ def late_member_cost_g(
 def shared_after_junction_m(
     leader_route: Sequence[str], route: Sequence[str], settings: PairingSettings
 ) -> float:
-    """Distance (m) a member platoons behind a predecessor with ``leader_route``: shared, at most D2."""
-    return min(settings.d2_m, shared_downstream_m(leader_route, route, settings.downstream_m))
+    """Distance (m) a member platoons behind a predecessor with ``leader_route``: shared, at most D2.
+
+    With a cascade horizon (``settings.horizon_m`` > D2, the network pairing) the shared road beyond
+    D2 and up to the horizon counts too, weighted by ``settings.horizon_share``.
+    """
+    shared = shared_downstream_m(leader_route, route, settings.downstream_m)
+    near = min(settings.d2_m, shared)
+    if settings.horizon_m > settings.d2_m:
+        near += settings.horizon_share * max(min(shared, settings.horizon_m) - settings.d2_m, 0.0)
+    return near
 
 
 def platoon_saving_g(shared_m: ArrayLike, settings: PairingSettings) -> np.ndarray | float:

@@ -39,142 +39,30 @@ or start states differ, a cross-branch swap can in principle pay; FIFO is then a
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from platoonopt.controllers.downstream import late_member_cost_g, platoon_saving_g, shared_after_junction_m
 from platoonopt.controllers.maneuver import ArrivalTable
-from platoonopt.errors import ConfigError, check_range
+from platoonopt.controllers.pairing_settings import PairingSettings
+
+__all__ = [
+    "InfeasiblePairing",
+    "PairingGrid",
+    "PairingResult",
+    "PairingSettings",
+    "PairingVehicle",
+    "PlannedPlatoon",
+    "build_grid",
+    "solve_grid",
+    "solve_pairing",
+]
 
 
 class InfeasiblePairing(RuntimeError):
     """No assignment satisfies every vehicle's window and the FIFO order."""
-
-
-@dataclass(frozen=True)
-class PairingSettings:
-    """Fixed inputs of the pairing at one junction.
-
-    Attributes:
-        gap_s: arrival spacing of consecutive platoon members at the junction.
-        max_platoon_size: largest platoon, leader included.
-        eta: fuel fraction a trailing member saves.
-        theta_g_per_m: fuel per metre at V0 of a lone truck (g/m).
-        d2_m: cruising distance after the junction over which platooning counts.
-        downstream_m: edge id after the merge -> distance (m) of its start from the junction.
-        grid_step_s: target time resolution of meeting times (made to divide ``gap_s``).
-        keep_bonus_g: cost credit for keeping a link a vehicle is already committed to.
-        late_join_s: largest lag (s) behind its slot at which a trailing member may still join by
-            chasing (0: members must meet their slot). See :func:`late_member_cost_g`.
-        v0_mps, v_cap_mps: cruise speed and V̂f, used to price late joins.
-        chase_gain_g_per_m: fuel per metre at V0 minus that at V̂f (constant speed), what chasing
-            saves per metre driven (negative where fuel per metre rises with speed).
-        value_of_time_g_per_s: grams of fuel a second of delay is worth: a leader or member passing
-            the junction t seconds after its uncoordinated arrival costs this × t more (t < 0: less).
-            Time a late member gains by chasing after the junction is not counted.
-        saving_g_per_m: what a trailing member saves per platooned metre; ``None``: η·θ.
-        lead_saving_g_per_m: what a platoon's first member saves per metre while its first follower
-            drafts it, credited to that follower (0 with the paper's ΔF2).
-        join_cost_g: fixed cost of every trailing member (0 with the paper's model).
-
-    With the electric truck (:class:`~platoonopt.consumption.PlatoonEnergy`) every ``_g`` value is in
-    Wh and the savings are the drag-reduced ones at the platoon's gap (η is not used).
-    """
-
-    gap_s: float
-    max_platoon_size: int
-    eta: float
-    theta_g_per_m: float
-    d2_m: float
-    downstream_m: Mapping[str, float] = field(default_factory=dict)
-    grid_step_s: float = 0.1
-    keep_bonus_g: float = 0.0
-    late_join_s: float = 0.0
-    v0_mps: float = 0.0
-    v_cap_mps: float = 0.0
-    chase_gain_g_per_m: float = 0.0
-    chase_beyond_platoon: bool = False
-    saving_g_per_m: float | None = None
-    lead_saving_g_per_m: float = 0.0
-    join_cost_g: float = 0.0
-    value_of_time_g_per_s: float = 0.0
-
-    def __post_init__(self) -> None:
-        check_range("gap_s", self.gap_s, 0, None)
-        check_range("max_platoon_size", self.max_platoon_size, 1, None)
-        check_range("eta", self.eta, 0, 1, hi_open=True)
-        check_range("theta_g_per_m", self.theta_g_per_m, 0, None)
-        check_range("d2_m", self.d2_m, 0, None)
-        check_range("grid_step_s", self.grid_step_s, 0, None, lo_open=True)
-        check_range("late_join_s", self.late_join_s, 0, None)
-        check_range("value_of_time_g_per_s", self.value_of_time_g_per_s, 0, None)
-        if self.late_join_s > 0 and not 0 < self.v0_mps < self.v_cap_mps:
-            raise ConfigError(
-                "v_cap_mps",
-                f"late joins need 0 < v0_mps < v_cap_mps, got {self.v0_mps:g}, {self.v_cap_mps:g}",
-            )
-
-    @classmethod
-    def for_junction(
-        cls,
-        fuel_model: object,
-        d2_m: float,
-        downstream_m: Mapping[str, float],
-        *,
-        gap_s: float,
-        max_platoon_size: int,
-        eta: float,
-        v0_mps: float,
-        v_cap_mps: float,
-        grid_step_s: float = 0.1,
-        keep_bonus_g: float = 0.0,
-        late_join_s: float = 0.0,
-        chase_beyond_platoon: bool = False,
-        value_of_time_g_per_s: float = 0.0,
-    ) -> PairingSettings:
-        """Settings of one junction with θ, the savings and the chase gain taken from ``fuel_model``
-        (a :class:`~platoonopt.consumption.CostModel`).
-
-        Late joins are off where V̂f is not above V0 (nothing can chase).
-        """
-        per_m = fuel_model.cost_per_m(np.array([v0_mps, v_cap_mps]))  # type: ignore[attr-defined]
-        member = fuel_model.platoon_saving_per_m(v0_mps, eta, False)  # type: ignore[attr-defined]
-        first = fuel_model.platoon_saving_per_m(v0_mps, eta, True)  # type: ignore[attr-defined]
-        return cls(
-            gap_s,
-            max_platoon_size,
-            eta,
-            float(fuel_model.cost_per_m(v0_mps)),  # type: ignore[attr-defined]
-            d2_m,
-            dict(downstream_m),
-            grid_step_s,
-            keep_bonus_g,
-            late_join_s if v_cap_mps > v0_mps else 0.0,
-            v0_mps,
-            v_cap_mps,
-            float(per_m[0] - per_m[1]),
-            chase_beyond_platoon,
-            member,
-            first - member,
-            float(fuel_model.join_cost(v0_mps)),  # type: ignore[attr-defined]
-            value_of_time_g_per_s,
-        )
-
-    @property
-    def member_saving_g_per_m(self) -> float:
-        """Saving per platooned metre of a trailing member: ``saving_g_per_m``, else η·θ."""
-        return self.eta * self.theta_g_per_m if self.saving_g_per_m is None else self.saving_g_per_m
-
-    @property
-    def gap_steps(self) -> int:
-        return int(round(self.gap_s / self.grid_step_s)) if self.gap_s > 0 else 0
-
-    @property
-    def step_s(self) -> float:
-        """The grid step actually used: ``gap_s / gap_steps`` (or ``grid_step_s`` if gap is 0)."""
-        return self.gap_s / max(self.gap_steps, 1) if self.gap_s > 0 else self.grid_step_s
 
 
 @dataclass(frozen=True)
@@ -187,7 +75,11 @@ class PairingVehicle:
     told to follow: keeping that link earns ``PairingSettings.keep_bonus_g`` (hysteresis against
     re-planning churn; 0 makes the pairing the pure fuel optimum). ``order_s`` fixes the vehicle's
     place in the FIFO order (its detection time, so the order stays put while vehicles manoeuvre);
-    without it, vehicles are ordered by uncoordinated arrival.
+    without it, vehicles are ordered by uncoordinated arrival. ``credited_m``: the distance after
+    the junction over which the vehicle's platooning is already credited (by a platoon formed
+    upstream, in the network bound); following only counts beyond it. ``tail``: members of the
+    vehicle's platoon right behind it that are not in the pairing (not yet detected): they pass the
+    junction behind it at the platoon gap, count toward the platoon size and make its maneuver.
     """
 
     vehicle_id: str
@@ -197,6 +89,8 @@ class PairingVehicle:
     members_ahead: int = 0
     committed_to: str | None = None
     order_s: float | None = None
+    credited_m: float = 0.0
+    tail: int = 0
 
 
 @dataclass(frozen=True)
@@ -251,6 +145,11 @@ class PairingGrid:
     bonus: np.ndarray | None = None
     earliest_s: np.ndarray | None = None  # absolute earliest passage of each vehicle
     first_follow: np.ndarray | None = None  # follow, plus the leader's saving when i is a first follower
+    weight: np.ndarray | None = None  # platoon places of each vehicle: 1 + its tail (None: 1 each)
+
+    def weights(self) -> np.ndarray:
+        """Platoon places each vehicle takes (itself and its tail)."""
+        return np.ones(len(self.vehicle_ids), dtype=int) if self.weight is None else self.weight
 
 
 def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: PairingSettings) -> PairingGrid:
@@ -290,13 +189,14 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
     earliest = np.array([v.passed_at_s if v.table is None else now_s + v.table.earliest_s for v in ordered])
     for i in range(1, n):
         shared = shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
-        follow[i] = platoon_saving_g(shared, settings) + settings.join_cost_g
+        credited = max(shared - ordered[i].credited_m, 0.0) if ordered[i].credited_m > 0 else shared
+        follow[i] = platoon_saving_g(credited, settings) + settings.join_cost_g
         if shared <= 0:  # no common road after the junction: i cannot platoon behind i - 1
             member[i] = np.inf
             continue
         if settings.late_join_s > 0 and ordered[i].table is not None:
             f1_earliest = float(ordered[i].table.delta_fuel_g(ordered[i].table.earliest_s))
-            late = late_member_cost_g(earliest[i] - times, f1_earliest, shared, settings)
+            late = late_member_cost_g(earliest[i] - times, f1_earliest, credited, settings)
             late[times >= earliest[i] - step / 2] = np.inf
             member[i] = np.minimum(member[i], late)
         if ordered[i].committed_to is not None and ordered[i].committed_to == ordered[i - 1].vehicle_id:
@@ -309,6 +209,10 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
                 member[i] += delay_g
                 lead[i] += delay_g
     ahead = np.array([v.members_ahead for v in ordered], dtype=int)
+    weight = np.array([1 + v.tail for v in ordered], dtype=int)
+    for i in np.flatnonzero(weight > 1):  # its tail drives the same maneuver behind it
+        member[i] *= weight[i]
+        lead[i] *= weight[i]
     first_follow = None
     if settings.lead_saving_g_per_m:
         shared_m = [0.0] + [
@@ -329,6 +233,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         bonus,
         earliest,
         first_follow,
+        weight if (weight > 1).any() else None,
     )
 
 
@@ -337,7 +242,9 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
 
     ``best[j][t]``: least cost of placing vehicles 0..j-1 with vehicle j-1 passing at grid time t.
     A block j..j+m-1 with leader at t puts member k at t + k·gap_steps; it may follow a placement
-    of 0..j-1 whose last passage is at or before t (prefix minimum of ``best[j]``).
+    of 0..j-1 whose last passage is at or before t (prefix minimum of ``best[j]``). A vehicle with a
+    tail (``weight`` > 1) takes that many places in its platoon and in the train: the next member
+    passes ``weight``·gap_steps after it, the next block's leader no earlier than its tail.
 
     The blocks are grown one vehicle at a time: when vehicle i is placed, each open block (led by
     an earlier vehicle, i its last member) holds two rows by i's passage time, the prefix cost
@@ -347,57 +254,68 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
     """
     n, g = grid.single.shape
     gs = grid.gap_steps
+    w = grid.weights()
     best = np.full((n + 1, g), np.inf)
     size_at = np.zeros((n + 1, g), dtype=int)
     lead_at = np.zeros((n + 1, g), dtype=int)
     prefix_arg = np.zeros((n + 1, g), dtype=int)
     cols = np.arange(g)
-    # open blocks, earliest leader first: prefix cost, block cost, members after the leader, size cap
+    # open blocks, earliest leader first: prefix cost, block cost, members after the leader, places
+    # taken, size cap, grid steps from the leader to the last member
     avail_k = np.empty((0, g))
     block_k = np.empty((0, g))
     ks = np.empty(0, dtype=int)
+    used = np.empty(0, dtype=int)
     room = np.empty(0, dtype=int)
+    offs = np.empty(0, dtype=int)
     for i in range(n):
+        step = int(w[i - 1]) * gs if i > 0 else gs  # i passes this long after the last member's passage
         if i == 0:
             avail = np.zeros(g)
         else:
-            avail = np.minimum.accumulate(best[i])
-            idx = np.where(best[i] == avail, cols, 0)
-            prefix_arg[i] = np.maximum.accumulate(idx)
-        # every open block grows by vehicle i, gs grid steps behind its previous last member
-        grow = ks + 2 <= room
+            tail_steps = (int(w[i - 1]) - 1) * gs  # a new block starts after i - 1's tail
+            last = _shifted(best[i][None, :], tail_steps)[0]
+            avail = np.minimum.accumulate(last)
+            idx = np.where(last == avail, cols, 0)
+            prefix_arg[i] = np.maximum.accumulate(idx) - tail_steps
+        # every open block grows by vehicle i, behind its previous last member and that one's tail
+        grow = used + w[i] <= room
         avail_k, block_k, ks, room = avail_k[grow], block_k[grow], ks[grow] + 1, room[grow]
+        used, offs = used[grow] + w[i], offs[grow] + step
         block_cost = avail_k
         if len(ks):
-            avail_k = _shifted(avail_k, gs)
+            avail_k = _shifted(avail_k, step)
             follow = np.full(len(ks), grid.follow[i])
             if grid.first_follow is not None:  # a platoon's first follower also earns its leader's saving
                 follow[(ks == 1) & (room == max_platoon_size)] = grid.first_follow[i]
-            block_k = _shifted(block_k, gs) + grid.member[i] + follow[:, None]
+            block_k = _shifted(block_k, step) + grid.member[i] + follow[:, None]
             block_cost = avail_k + block_k
             live = np.isfinite(block_cost).any(axis=1)
             if not live.all():
                 avail_k, block_k, ks, room = avail_k[live], block_k[live], ks[live], room[live]
+                used, offs = used[live], offs[live]
                 block_cost = block_cost[live]
         # candidates for best[i + 1]: the blocks ending at i (earliest leader first), then i alone
-        single = avail + grid.single[i] if grid.ahead[i] < max_platoon_size else np.full(g, np.inf)
+        alone = grid.ahead[i] + w[i] <= max_platoon_size
+        single = avail + grid.single[i] if alone else np.full(g, np.inf)
         if len(ks):
             cand = np.concatenate([block_cost, single[None, :]])
             pick = np.argmin(cand, axis=0)
             value = cand[pick, cols]
-            k = np.append(ks, 0)[pick]
+            k, off = np.append(ks, 0)[pick], np.append(offs, 0)[pick]
         else:
-            value, k = single, np.zeros(g, dtype=int)
+            value, k, off = single, np.zeros(g, dtype=int), np.zeros(g, dtype=int)
         found = np.isfinite(value)
         best[i + 1] = value
         size_at[i + 1] = np.where(found, k + 1, 0)
-        lead_at[i + 1] = np.where(found, cols - k * gs, 0)
+        lead_at[i + 1] = np.where(found, cols - off, 0)
         # i opens a block of its own (led by i), if it may have followers
         cap = max_platoon_size - int(grid.ahead[i])
-        if cap >= 2:
+        if cap >= w[i] + 1:
             avail_k = np.concatenate([avail_k, avail[None, :]])
             block_k = np.concatenate([block_k, grid.lead[i][None, :]])
             ks, room = np.append(ks, 0), np.append(room, cap)
+            used, offs = np.append(used, w[i]), np.append(offs, 0)
     if not np.isfinite(best[n]).any():
         raise InfeasiblePairing(f"no FIFO-feasible plan for {n} vehicles")
     blocks: list[tuple[int, int, int]] = []
@@ -430,10 +348,14 @@ def solve_pairing(
     blocks = solve_grid(grid, settings.max_platoon_size)
     platoons = []
     f1_total = f2_total = 0.0
+    weight = grid.weights()
     for first, size, lead_t in blocks:
         ids, times, f1, f2, late = [], [], [], [], []
+        t = lead_t
         for k in range(size):
-            i, t = first + k, lead_t + k * grid.gap_steps
+            i = first + k
+            if k > 0:
+                t += int(weight[i - 1]) * grid.gap_steps
             lag = float(grid.earliest_s[i] - grid.times_s[t]) if k > 0 else 0.0
             late.append(lag if lag > settings.step_s / 2 else 0.0)
             cost = grid.single[i, t] if size == 1 else (grid.lead[i, t] if k == 0 else grid.member[i, t])
