@@ -283,6 +283,7 @@ _BUILTIN_MODULES: dict[str, str] = {
     "threshold": "threshold",
     "threshold-size": "threshold_size",
     "mpc": "mpc",
+    "mpc-network": "mpc_network",
 }
 
 

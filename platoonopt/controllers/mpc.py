@@ -62,10 +62,11 @@ from platoonopt.controllers.base import (
     register_controller,
 )
 from platoonopt.controllers.closing import close_step
-from platoonopt.controllers.maneuver import ManeuverLimits
+from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits
 from platoonopt.controllers.mpc_links import CommandLedger
 from platoonopt.controllers.mpc_members import MemberCommander
 from platoonopt.controllers.mpc_zone import (
+    Anchor,
     Member,
     Passed,
     pairing_vehicles,
@@ -74,7 +75,7 @@ from platoonopt.controllers.mpc_zone import (
     solve_zone,
     zone_anchor,
 )
-from platoonopt.controllers.pairing import PairingSettings
+from platoonopt.controllers.pairing import PairingResult, PairingSettings, PairingVehicle
 from platoonopt.controllers.qp import FuelSurrogate, ProfileLimits, SpeedProfileQP
 from platoonopt.controllers.replan import JunctionPlan, PlanKey, Track
 from platoonopt.controllers.threshold import ThresholdController
@@ -353,19 +354,9 @@ class MpcController:
             self._plans[jid] = dataclasses.replace(previous, key=plan_key(zone, anchor, self._links.joined))
             return
         previous = self._plans.get(jid)
-        vehicles, tables = pairing_vehicles(
-            zone,
-            anchor,
-            self._context(),
-            jid,
-            obs.time_s,
-            self._tabulators,
-            self._routes,
-            self._detected,
-            self._links.joined,
-        )
+        vehicles, tables = self._zone_vehicles(jid, zone, obs, anchor)
         self._counts["pairings"] += 1
-        plan = solve_zone(obs.time_s, vehicles, self._settings[jid])
+        plan = self._solve_zone(jid, vehicles, obs.time_s)
         if plan is None:
             self._counts["pairing_failures"] += 1
             for s in zone:
@@ -392,6 +383,26 @@ class MpcController:
             {vid: t for vid, t in tracks.items() if t is not None},
             reusable,
         )
+
+    def _zone_vehicles(
+        self, jid: str, zone: list[VehicleState], obs: Observation, anchor: Anchor | None
+    ) -> tuple[list[PairingVehicle], dict[str, ArrivalTable]]:
+        """The pairing's vehicles of ``jid``'s zone (the anchor first) and their arrival tables."""
+        return pairing_vehicles(
+            zone,
+            anchor,
+            self._context(),
+            jid,
+            obs.time_s,
+            self._tabulators,
+            self._routes,
+            self._detected,
+            self._links.joined,
+        )
+
+    def _solve_zone(self, jid: str, vehicles: list[PairingVehicle], now_s: float) -> PairingResult | None:
+        """The optimal pairing of ``jid``'s zone (``None``: no plan, the fallback rule steers)."""
+        return solve_zone(now_s, vehicles, self._settings[jid])
 
     def _kept_plan(
         self, jid: str, key: PlanKey, zone: list[VehicleState], obs: Observation
