@@ -31,8 +31,9 @@ def register(subparsers: Any) -> None:
             "threshold of --grid-s (threshold_<r>; the best by mean total fuel is threshold_best), at the "
             "optimum r* (threshold_r*: each junction's closed-loop threshold unless --variant says "
             "otherwise), the size-aware rule at each junction's thresholds by platoon position "
-            "(threshold_size) and the MPC (mpc); print one table with fuel, savings "
-            "against none, ΔF1/ΔF2, platoons, travel time and solver latency, plus the clairvoyant bound. "
+            "(threshold_size), the MPC (mpc) and the network MPC (mpc_network); print one table with fuel, "
+            "savings against none, ΔF1/ΔF2, platoons, travel time and solver latency, plus the clairvoyant "
+            "bound and the network bound. "
             f"Runs last {DEFAULT_DURATION_S:g} simulated seconds unless --duration-s says otherwise."
         ),
     )

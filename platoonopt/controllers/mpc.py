@@ -21,16 +21,7 @@ Planning deceleration: :func:`~platoonopt.controllers.mpc_zone.planning_decel_mp
 Re-planning stops ``hold_s`` before the junction: there the terminal speed dominates and the QP is
 often infeasible.
 
-Late joins. Since a CACC follower closes its gap within r1 in proportion to it
-(:mod:`platoonopt.sumo.cacc`), joining late pays over long lags: ``late_join_s`` and
-``anchor_window_s`` (how long after its passage a vehicle can still be the predecessor of planned
-members) default to 60 s, and a late member may chase past the end of the shared road
-(``chase_beyond_platoon``); ``docs/design/mpc.md`` has the fuel measured for each setting.
-
-Cost model. Pairing, maneuver tables and the QP price ``context.fuel_model``, any
-:class:`~platoonopt.consumption.CostModel`: the HBEFA fuel model, or in electric mode the electric
-truck's battery energy, whose pairing also charges each member the join cost of the CACC closing
-excursion (see ``join_gap_m`` for when members join there).
+Late joins: :mod:`~platoonopt.controllers.mpc_members`; cost model: :mod:`~platoonopt.controllers.mpc_zone`.
 
 Fallback: a failed pairing or QP solve hands the vehicle to the paper's threshold rule
 (:mod:`~platoonopt.controllers.mpc_members`). Counters and decision latencies are exposed by

@@ -10,6 +10,12 @@ the member to the fallback threshold rule: a
 :class:`~platoonopt.controllers.threshold.ThresholdController` observes the same observations
 (detections, passages, exits) and steers a vehicle only when it is handed one; its commands for
 that vehicle are used.
+
+Late joins. Since a CACC follower closes its gap within r1 in proportion to it
+(:mod:`platoonopt.sumo.cacc`), joining late pays over long lags: ``late_join_s`` and
+``anchor_window_s`` (how long after its passage a vehicle can still be the predecessor of planned
+members) default to 60 s, and a late member may chase past the end of the shared road
+(``chase_beyond_platoon``); ``docs/design/mpc.md`` has the fuel measured for each setting.
 """
 
 from __future__ import annotations

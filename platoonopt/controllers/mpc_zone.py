@@ -14,6 +14,11 @@ with ``hard_braking`` (the default) the pairing prices the cheaper of the gentle
 (up to decel, fuel cut) maneuver at every arrival time and the QP may brake at decel: gentle
 braking alone leaves a follower little room to catch up, and the QP then often finds no profile
 (measurements: ``docs/design/mpc.md``).
+
+Cost model. Pairing, maneuver tables and the QP price ``context.fuel_model``, any
+:class:`~platoonopt.consumption.CostModel`: the HBEFA fuel model, or in electric mode the electric
+truck's battery energy, whose pairing also charges each member the join cost of the CACC closing
+excursion (see ``join_gap_m`` for when members join there).
 """
 
 from __future__ import annotations

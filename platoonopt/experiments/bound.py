@@ -26,6 +26,7 @@ constraint spans such a split, so solving clusters separately is exact and keeps
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -156,8 +157,8 @@ def clairvoyant_bound(
     f1_total = f2_total = 0.0
     for info in junctions:
         rows = detections[detections["junction_id"] == info.junction_id].sort_values(["time_s", "vehicle_id"])
-        vehicles = _junction_vehicles(rows, info, fuel_model, settings)
-        f1, f2, platoons = _solve_junction(vehicles, settings.pairing(fuel_model, info), settings)
+        vehicles = junction_vehicles(rows, info, fuel_model, settings)
+        f1, f2, platoons = solve_junction(vehicles, settings.pairing(fuel_model, info), settings)
         formed = sum(len(platoon.vehicle_ids) > 1 for platoon in platoons)
         per_junction.append((info.junction_id, len(vehicles), formed, f1, f2))
         f1_total += f1
@@ -174,7 +175,7 @@ def clairvoyant_bound(
     return BoundResult(f1_total, f2_total, junction_df, platoon_df)
 
 
-def _junction_vehicles(
+def junction_vehicles(
     rows: pd.DataFrame, info: JunctionInfo, fuel_model: object, settings: BoundSettings
 ) -> list[tuple[float, PairingVehicle]]:
     """(detection time, pairing vehicle) of each detection at one junction, in detection order."""
@@ -192,7 +193,7 @@ def _junction_vehicles(
     return vehicles
 
 
-def _solve_junction(
+def solve_junction(
     vehicles: list[tuple[float, PairingVehicle]], pairing: PairingSettings, settings: BoundSettings
 ) -> tuple[float, float, list[PlannedPlatoon]]:
     """ΔF1, ΔF2 (g) and the planned platoons (single vehicles too) of one junction, cluster by cluster."""
@@ -202,8 +203,7 @@ def _solve_junction(
     for cluster in _clusters(vehicles, span_s):
         now = cluster[0][0]
         shifted = [
-            PairingVehicle(v.vehicle_id, _shift(v.table, t - now), v.route_edges, order_s=t)
-            for t, v in cluster
+            dataclasses.replace(v, table=_shift(v.table, t - now), order_s=t) for t, v in cluster
         ]  # every table measured from the cluster's first detection
         result = solve_pairing(now, shifted, pairing)
         f1 += result.delta_f1_g

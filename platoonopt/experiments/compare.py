@@ -7,8 +7,9 @@ of least mean total fuel is ``threshold_best``), the threshold rule at the analy
 :func:`platoonopt.scenario.thresholds.scenario_thresholds`; with ``variant="complete"`` or ``"paper"``
 the pair model's :func:`platoonopt.analysis.optimal_threshold` from the scenario's parameters) and
 the size-aware threshold rule at each junction's closed-loop thresholds by platoon position
-(``threshold_size``, :mod:`platoonopt.analysis.size_thresholds`) and the optimizing controller
-(``mpc``). All simulations go through :func:`platoonopt.sweep.run.sweep` (one
+(``threshold_size``, :mod:`platoonopt.analysis.size_thresholds`), the optimizing controller
+(``mpc``) and its network-level form (``mpc_network``, :mod:`platoonopt.controllers.mpc_network`).
+All simulations go through :func:`platoonopt.sweep.run.sweep` (one
 process each, local pool or Dask, resumable with ``out``).
 
 ΔF1/ΔF2 of a policy are its coordination-/cruising-zone fuel minus that of the ``none`` run of the
@@ -18,9 +19,11 @@ same seed: that run is the uncoordinated twin (same files, same seed), so nothin
 a fixed window is biased against policies that move vehicles faster, see
 :func:`~.tables.completed_fuel_g`). The clairvoyant bound (:mod:`platoonopt.experiments.bound`)
 pairs every detection of each ``none`` run in hindsight; its fuel is F_none + min(ΔF1 + ΔF2),
-averaged over seeds. With ``value_of_time_g_per_s`` > 0 every run also prices the controlled
-trucks' travel time (``time_cost_g``, beside ``total_fuel_g``; their sum is ``total_cost_g``), the
-analytic thresholds minimise that sum, and ``threshold_best`` is the grid point of least mean cost.
+averaged over seeds; the network bound (:mod:`platoonopt.experiments.network_bound`) pairs the same
+detections valuing platoons across the cascade of junctions. With ``value_of_time_g_per_s`` > 0
+every run also prices the controlled trucks' travel time (``time_cost_g``, beside ``total_fuel_g``;
+their sum is ``total_cost_g``), the analytic thresholds minimise that sum, and ``threshold_best`` is
+the grid point of least mean cost.
 Solver latency and failures come from the controller's ``stats()``, which the sweep worker puts in the
 run summary; per policy the table gives the median of the per-run medians and the largest per-run p99.
 """
@@ -43,6 +46,7 @@ from platoonopt.experiments import tables
 from platoonopt.experiments.tables import (
     POLICY_BEST,
     POLICY_MPC,
+    POLICY_NETWORK,
     POLICY_NONE,
     POLICY_RSTAR,
     POLICY_SIZE,
@@ -56,6 +60,7 @@ from platoonopt.sweep.plan import seed_list as seeds_of
 __all__ = [
     "POLICY_BEST",
     "POLICY_MPC",
+    "POLICY_NETWORK",
     "POLICY_NONE",
     "POLICY_RSTAR",
     "POLICY_SIZE",
@@ -85,6 +90,8 @@ class ComparisonResult:
         best_threshold_s: the grid threshold of least mean total fuel (ties: the smaller).
         analytic_threshold_s: the analytic optimum r* that ``threshold_r*`` ran at.
         clairvoyant_bound_g: the seed mean of the clairvoyant fuel bound (g).
+        network_bound_g: the seed mean of the network bound (g): hindsight pairing with platoons
+            valued across the cascade of junctions.
         analytic: ``ThresholdResult.as_dict()`` of r*, plus ``poisson_by_junction``: the Poisson
             optimum at each junction's arrival rate measured in the ``none`` runs.
         inputs: scenario, overrides, resolved parameters, seeds, grid, variant.
@@ -99,6 +106,7 @@ class ComparisonResult:
     best_threshold_s: float
     analytic_threshold_s: float
     clairvoyant_bound_g: float
+    network_bound_g: float = math.nan
     analytic: Mapping[str, Any] = field(default_factory=dict, repr=False)
     inputs: Mapping[str, Any] = field(default_factory=dict, repr=False)
 
@@ -137,6 +145,7 @@ class ComparisonResult:
                 "analytic_threshold_s": self.analytic_threshold_s,
                 "analytic_within_one_grid_step": self.analytic_within_one_grid_step,
                 "clairvoyant_bound_g": self.clairvoyant_bound_g,
+                "network_bound_g": self.network_bound_g,
                 "policies": policies,
                 "bounds": self.bounds.to_dict(orient="records"),
                 "analytic": dict(self.analytic),
@@ -239,6 +248,7 @@ def compare(
     means = runs.groupby("policy", sort=False)[by].mean()
     best = min(grid, key=lambda r: (means[threshold_policy(r)], r))
     bound_g = float(bounds["fuel_bound_g"].mean())
+    network_g = float(bounds["network_fuel_bound_g"].mean())
     poisson_variant = "complete" if variant == CLOSED_LOOP else variant
     poisson = _poisson_optima(cost, scen.params, poisson_variant, detections, len(seed_list))
     inputs = _inputs(scenario, overrides, scen.params, seed_list, grid, variant)
@@ -247,11 +257,12 @@ def compare(
         seeds=seed_list,
         threshold_grid_s=grid,
         runs=runs,
-        summary=tables.summary_frame(runs, best, bound_g),
+        summary=tables.summary_frame(runs, best, bound_g, network_g),
         bounds=bounds,
         best_threshold_s=float(best),
         analytic_threshold_s=r_star,
         clairvoyant_bound_g=bound_g,
+        network_bound_g=network_g,
         analytic={**analytic, "poisson_by_junction": poisson},
         inputs=inputs,
     )
@@ -287,7 +298,8 @@ def _policy_grids(
     by_size: Mapping[str, Sequence[float]],
 ) -> list[dict[str, list[Any]]]:
     """The sweep grids of the policies: ``none``, the threshold rule over the grid and at r*, the
-    size-aware rule at ``by_size`` (``threshold_s_by_size.<J>`` -> r(1), r(2), ...), the MPC.
+    size-aware rule at ``by_size`` (``threshold_s_by_size.<J>`` -> r(1), r(2), ...), the MPC and
+    the network MPC.
 
     ``per_junction`` (``threshold_s.<J>`` -> r) gives r* its own run with those thresholds, labelled
     by ``r_star`` (their largest); empty when r* is one threshold for every junction.
@@ -304,6 +316,7 @@ def _policy_grids(
         *thresholds,
         sized,
         {"controller": ["mpc"], "controller.v_min_mps": [p.v_min_mps]},
+        {"controller": ["mpc-network"], "controller.v_min_mps": [p.v_min_mps]},
     ]
 
 

@@ -26,6 +26,8 @@ POLICY_RSTAR = "threshold_r*"
 POLICY_MPC = "mpc"
 #: The size-aware threshold rule at each junction's closed-loop thresholds by platoon position.
 POLICY_SIZE = "threshold_size"
+#: The network-level MPC (``mpc-network``).
+POLICY_NETWORK = "mpc_network"
 
 #: Run-summary metrics carried into the per-run table.
 METRICS: tuple[str, ...] = (
@@ -103,6 +105,9 @@ def runs_frame(
     if len(sized):
         labelled.append((POLICY_SIZE, sized))
     labelled.append((POLICY_MPC, table[table["controller"] == "mpc"]))
+    network = table[table["controller"] == "mpc-network"]
+    if len(network):
+        labelled.append((POLICY_NETWORK, network))
     none = labelled[0][1].set_index("seed")
     rows = []
     for policy, part in labelled:
@@ -139,8 +144,11 @@ def runs_frame(
     return df
 
 
-def summary_frame(runs: pd.DataFrame, best_s: float, bound_g: float) -> pd.DataFrame:
-    """One row per policy (seed means), ``threshold_best`` inserted after the grid."""
+def summary_frame(
+    runs: pd.DataFrame, best_s: float, bound_g: float, network_bound_g: float = math.nan
+) -> pd.DataFrame:
+    """One row per policy (seed means), ``threshold_best`` inserted after the grid; ``above_bound_g``
+    and ``above_network_bound_g`` are its fuel above the clairvoyant and the network bound."""
     groups = runs.groupby("policy", sort=False)
     none_g = float(groups.get_group(POLICY_NONE)["total_fuel_g"].mean())
     none_done_g = float(groups.get_group(POLICY_NONE)["completed_fuel_g"].mean())
@@ -156,6 +164,7 @@ def summary_frame(runs: pd.DataFrame, best_s: float, bound_g: float) -> pd.DataF
     none_cost_g = float(groups.get_group(POLICY_NONE)["total_cost_g"].mean())
     for row in rows:  # fuel + value of time, on seed means as the fuel saving
         row["cost_saving_vs_none_pct"] = _saving_pct(none_cost_g, row["total_cost_g"])
+        row["above_network_bound_g"] = row["total_fuel_g"] - network_bound_g
     df = pd.DataFrame(rows)
     df["policy"] = df["policy"].astype("string")
     return df
@@ -213,14 +222,17 @@ def completed_fuel_g(table: pd.DataFrame, folder: Path) -> dict[str, float]:
 def bound_frame(
     scenario: Any, folder: Path, none_rows: pd.DataFrame, fuel_model: Any, seeds: tuple[int, ...]
 ) -> tuple[pd.DataFrame, dict[str, int]]:
-    """The clairvoyant bound per seed, and the detections per junction summed over seeds.
+    """The clairvoyant bounds per seed, and the detections per junction summed over seeds.
 
     Each seed's bound pairs the detections of its ``none`` run (indexed by seed in ``none_rows``)
     in hindsight (:func:`~.bound.clairvoyant_bound`), with the routes of that seed's demand
-    and the gentle deceleration the MPC plans with; fuel bound = F_none + min(ΔF1 + ΔF2).
+    and the gentle deceleration the MPC plans with; fuel bound = F_none + min(ΔF1 + ΔF2). The
+    ``network_`` columns are the network bound of the same detections
+    (:func:`~.network_bound.network_bound`: platoons valued across the cascade).
     """
     from platoonopt.controllers.mpc import MpcController, planning_decel_mps2
     from platoonopt.experiments.bound import BoundSettings, clairvoyant_bound, detections_from_events
+    from platoonopt.experiments.network_bound import network_bound
     from platoonopt.scenario.spec import build_scenario
     from platoonopt.sumo.executor import control_context
 
@@ -251,11 +263,15 @@ def bound_frame(
                 late_join_s=mpc.late_join_s,
                 chase_beyond_platoon=mpc.chase_beyond_platoon,
             )
-            res = clairvoyant_bound(det, ctx.junctions, fuel_model, settings)
             none_g = float(none_rows.loc[seed, "total_fuel_g"])
-            platoons = int(res.junctions["platoons"].sum()) if len(res.junctions) else 0
-            rows.append((seed, none_g, res.delta_f1_g, res.delta_f2_g, res.fuel_bound_g(none_g), platoons))
+            row: list[Any] = [seed, none_g]
+            for solve in (clairvoyant_bound, network_bound):
+                res = solve(det, ctx.junctions, fuel_model, settings)
+                platoons = int(res.junctions["platoons"].sum()) if len(res.junctions) else 0
+                row += [res.delta_f1_g, res.delta_f2_g, res.fuel_bound_g(none_g), platoons]
+            rows.append(tuple(row))
     cols = ["seed", "none_fuel_g", "delta_f1_g", "delta_f2_g", "fuel_bound_g", "platoons"]
+    cols += [f"network_{c}" for c in cols[2:]]
     return pd.DataFrame(rows, columns=cols), counts
 
 

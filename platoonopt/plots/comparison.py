@@ -77,8 +77,17 @@ def notes(result: Any) -> list[str]:
         if none_g
         else "clairvoyant bound: none (it bounds fuel, and no vehicle burned any); compare energy_wh"
     )
+    network = getattr(result, "network_bound_g", math.nan)
+    network_line = []
+    if none_g and not math.isnan(network) and "mpc_network" in set(result.summary["policy"]):
+        gap = result.policy("mpc_network")["above_network_bound_g"]
+        network_line = [
+            f"network bound: {network:.0f} g ({100 * (none_g - network) / none_g:+.2f} % vs none); "
+            f"mpc_network is {gap:+.0f} g from it"
+        ]
     return [
         bound_line,
+        *network_line,
         f"best threshold on the grid: {result.best_threshold_s:g} s; analytic r* ({a['variant']}, "
         f"{a['case']}): {result.analytic_threshold_s:.2f} s; within one grid step: {agree}",
         *(

@@ -36,7 +36,9 @@ def test_json_maps_every_policy_to_fuel_and_saving(saved) -> None:
         "threshold_5",
         "threshold_best",
         "threshold_r*",
+        "threshold_size",
         "mpc",
+        "mpc_network",
     ]
     for row in data["policies"].values():
         assert isinstance(row["total_fuel_g"], float) and row["total_fuel_g"] > 0
@@ -59,9 +61,19 @@ def test_out_holds_tables_and_json_and_a_rerun_reuses_the_runs(saved) -> None:
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("single-junction · seeds 0 · 200 s simulated")
-    table = [ln.split()[0] for ln in lines[3:9]]
-    assert table == ["none", "threshold_0", "threshold_5", "threshold_best", "threshold_r*", "mpc"]
+    table = [ln.split()[0] for ln in lines[3:11]]
+    assert table == [
+        "none",
+        "threshold_0",
+        "threshold_5",
+        "threshold_best",
+        "threshold_r*",
+        "threshold_size",
+        "mpc",
+        "mpc_network",
+    ]
     assert any(ln.startswith("clairvoyant bound:") for ln in lines)
+    assert any(ln.startswith("network bound:") for ln in lines)
     assert any(ln.startswith("best threshold on the grid:") for ln in lines)
     warned = any("the best threshold is the grid's largest" in ln for ln in lines)
     assert warned == (data["best_threshold_s"] == 5.0)

@@ -125,8 +125,7 @@ def test_registered_by_name_with_checked_parameters() -> None:
 def test_closed_loop_on_i210() -> None:
     result = platoonopt.run("i210", "mpc-network", seed=0, overrides={"duration_s": 240.0, "drain_s": 0.0})
     s = result.summary
-    assert s["controller"] == "mpc-network"
-    assert s["controller_pairings"] > 0 and s["platoons_formed"] > 0
+    assert s["controller_pairings"] > 0 and s["controller_pairing_failures"] == 0 and s["platoons_formed"] > 0
     assert s["collisions"] == 0
     again = platoonopt.run("i210", "mpc-network", seed=0, overrides={"duration_s": 240.0, "drain_s": 0.0})
     assert again.summary["total_fuel_g"] == s["total_fuel_g"]

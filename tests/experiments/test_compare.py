@@ -18,7 +18,16 @@ from platoonopt.sumo.executor import run
 
 SHORT = {"duration_s": 300.0}
 GRID = (0.0, 10.0)
-POLICIES = ["none", "threshold_0", "threshold_10", "threshold_best", "threshold_r*", "threshold_size", "mpc"]
+POLICIES = [
+    "none",
+    "threshold_0",
+    "threshold_10",
+    "threshold_best",
+    "threshold_r*",
+    "threshold_size",
+    "mpc",
+    "mpc_network",
+]
 
 
 @pytest.fixture(scope="module")
@@ -34,9 +43,8 @@ def test_tables_have_one_row_per_policy_and_seed(result) -> None:
     assert res.seeds == (0, 1) and res.threshold_grid_s == GRID
     assert list(res.summary["policy"]) == POLICIES
     runs = res.runs
-    assert (
-        len(runs) == 2 * 6
-    )  # none, two grid points, r*, threshold_size, mpc; threshold_best is a summary row
+    # none, two grid points, r*, threshold_size, mpc, mpc_network; threshold_best is a summary row
+    assert len(runs) == 2 * 7
     assert set(runs["policy"]) == set(POLICIES) - {"threshold_best"}
     for _, part in runs.groupby("policy"):
         assert sorted(part["seed"]) == [0, 1]
@@ -52,6 +60,13 @@ def test_tables_have_one_row_per_policy_and_seed(result) -> None:
     rstar = res.runs[res.runs["policy"] == "threshold_r*"].set_index("seed")
     assert (sized["total_fuel_g"] == rstar["total_fuel_g"]).all()
     assert (sized["controller"] == "threshold-size").all()
+    # one junction: the network MPC has no upstream platoons nor a cascade, and runs as the MPC
+    network = res.runs[res.runs["policy"] == "mpc_network"].set_index("seed")
+    mpc = res.runs[res.runs["policy"] == "mpc"].set_index("seed")
+    assert (network["controller"] == "mpc-network").all()
+    assert (network["total_fuel_g"] == mpc["total_fuel_g"]).all()
+    assert res.network_bound_g == pytest.approx(res.clairvoyant_bound_g)
+    assert list(res.bounds["network_fuel_bound_g"]) == pytest.approx(list(res.bounds["fuel_bound_g"]))
 
 
 def test_closed_loop_r_star_runs_per_junction_thresholds_only_when_they_differ() -> None:
@@ -76,7 +91,14 @@ def test_closed_loop_r_star_runs_per_junction_thresholds_only_when_they_differ()
         "threshold_s.J2": [12.0],
     }
     controllers = [g["controller"] for g in own]
-    assert controllers == [["none"], ["threshold"], ["threshold"], ["threshold-size"], ["mpc"]]
+    assert controllers == [
+        ["none"],
+        ["threshold"],
+        ["threshold"],
+        ["threshold-size"],
+        ["mpc"],
+        ["mpc-network"],
+    ]
 
 
 def test_none_saves_nothing_and_threshold_zero_is_no_coordination(result) -> None:
