@@ -89,7 +89,8 @@ class ComparisonResult:
         bounds: one row per seed: the clairvoyant ΔF1, ΔF2 and fuel bound (g).
         best_threshold_s: the grid threshold of least mean total fuel (ties: the smaller).
         analytic_threshold_s: the analytic optimum r* that ``threshold_r*`` ran at.
-        clairvoyant_bound_g: the seed mean of the clairvoyant fuel bound (g).
+        clairvoyant_bound_g: the seed mean of the clairvoyant fuel bound (g); NaN with the electric
+            powertrain, whose runs are compared in battery energy (the bound prices HBEFA fuel).
         network_bound_g: the seed mean of the network bound (g): hindsight pairing with platoons
             valued across the cascade of junctions.
         analytic: ``ThresholdResult.as_dict()`` of r*, plus ``poisson_by_junction``: the Poisson
@@ -249,6 +250,8 @@ def compare(
     best = min(grid, key=lambda r: (means[threshold_policy(r)], r))
     bound_g = float(bounds["fuel_bound_g"].mean())
     network_g = float(bounds["network_fuel_bound_g"].mean())
+    if by == tables.ENERGY:  # the bounds price HBEFA fuel: they bound nothing in battery energy
+        bound_g = network_g = math.nan
     poisson_variant = "complete" if variant == CLOSED_LOOP else variant
     poisson = _poisson_optima(cost, scen.params, poisson_variant, detections, len(seed_list))
     inputs = _inputs(scenario, overrides, scen.params, seed_list, grid, variant)

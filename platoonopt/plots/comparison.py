@@ -126,18 +126,25 @@ def fuel_figure(result: Any) -> Figure:
 
     summary = result.summary
     fig, ax = plt.subplots(figsize=(8, 3.6))
-    kg = summary["total_fuel_g"] / 1000.0
+    electric = "total_energy_wh" in summary.columns
+    kg = summary["total_energy_wh" if electric else "total_fuel_g"] / 1000.0  # kWh with the battery
     spread = summary["total_fuel_std_g"].fillna(0.0) / 1000.0 if "total_fuel_std_g" in summary else None
+    if electric:
+        spread = None
     ax.bar(summary["policy"].astype(str), kg, yerr=spread, color="#4c72b0", capsize=3)
     bound_kg = result.clairvoyant_bound_g / 1000.0
-    ax.axhline(bound_kg, color="#c44e52", linestyle="--", label="clairvoyant bound")
-    low = min(float(kg.min()), bound_kg)
+    low = float(kg.min())
+    if not math.isnan(bound_kg):  # no bound in battery energy
+        ax.axhline(bound_kg, color="#c44e52", linestyle="--", label="clairvoyant bound")
+        low = min(low, bound_kg)
     ax.set_ylim(low * 0.97, float(kg.max()) * 1.01)
-    ax.set_ylabel("total fuel (kg)")
+    ax.set_ylabel("battery energy (kWh)" if electric else "total fuel (kg)")
     seeds = f"{len(result.seeds)} seed" + ("s" if len(result.seeds) != 1 else "")
-    ax.set_title(f"Total truck fuel per policy, {result.scenario}, mean over {seeds}")
+    what = "Total battery energy" if electric else "Total truck fuel"
+    ax.set_title(f"{what} per policy, {result.scenario}, mean over {seeds}")
     ax.tick_params(axis="x", labelrotation=45)
-    ax.legend(loc="upper right")
+    if not math.isnan(bound_kg):
+        ax.legend(loc="upper right")
     fig.tight_layout()
     return fig
 
