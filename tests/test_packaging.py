@@ -29,7 +29,7 @@ from platoonopt.cli import SUBCOMMANDS, build_parser
 from tests.helpers import REPO
 
 PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text(encoding="utf-8"))
-DATA_FOLDERS = ("models", "scenarios")
+DATA_FOLDERS = ("models", "scenarios", "examples/custom-network")
 
 #: Path components that must never be packaged (caches, virtual environments, build output).
 JUNK_PARTS = frozenset(
@@ -86,7 +86,8 @@ def _build_wheel(source: Path, out_dir: Path) -> Path:
 
 
 def _shipped_files() -> dict[str, bytes]:
-    """Every data file in the repository's ``models/`` and ``scenarios/``, keyed by its path there."""
+    """Every data file in the repository's ``models/``, ``scenarios/`` and ``examples/custom-network/`` (which
+    ``platoonopt validate`` runs), keyed by its path there."""
     out = {}
     for folder in DATA_FOLDERS:
         for path in sorted((REPO / folder).rglob("*")):
