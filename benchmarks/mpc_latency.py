@@ -1,6 +1,7 @@
 """MPC latency, OSQP object vs cvxpy-DPP per solve, surrogate fuel gap vs IPOPT, MPC/threshold wall time.
 
-Run: ``python benchmarks/mpc_latency.py [--duration-s 900] [--scenario i210] [--rounds 2] [--no-sumo]``.
+Run: ``python benchmarks/mpc_latency.py [--duration-s 900] [--scenario i210] [--rounds 2] [--no-sumo]``;
+``--sumo-only --mpc repair_window=0 --mpc repair_window=1`` interleaves MPC variants.
 Prints measurements side by side; nothing here is asserted (timing targets live in benchmarks, not in tests).
 """
 
@@ -160,41 +161,79 @@ def surrogate_gap() -> None:
 
 
 def sumo_wall_ratio(
-    duration_s: float, scenario: str = "single-junction", rounds: int = 2, seed: int = 0
+    duration_s: float,
+    scenario: str = "single-junction",
+    rounds: int = 2,
+    seed: int = 0,
+    variants: tuple[str, ...] = ("",),
 ) -> None:
     """Threshold and MPC runs of the same scenario and seed, interleaved ``rounds`` times (the
-    machine's load hits both alike); the ratio is of the median wall times."""
+    machine's load hits both alike); the ratio is of the median wall times. ``variants``: MPC
+    keyword settings, each ``name=value[,name=value]`` ("" the defaults), run in turn each round.
+    Decision latency is also reported as CPU time of the deciding thread (``time.thread_time``),
+    which the machine's load does not inflate."""
     from platoonopt.scenario import load_scenario
     from platoonopt.sumo.executor import run
 
     overrides = {"duration_s": duration_s}
     v_min = load_scenario(scenario, overrides).params.v_min_mps
-    walls: dict[str, list[float]] = {"threshold": [], "mpc": []}
+    names = ["threshold", *(f"mpc {v}".strip() for v in variants)]
+    walls: dict[str, list[float]] = {name: [] for name in names}
+    cpus: dict[str, list[float]] = {name: [] for name in names}
     for _ in range(rounds):
-        for name in ("threshold", "mpc"):
-            ctrl = MpcController(v_min_mps=v_min) if name == "mpc" else name
-            start = time.perf_counter()
+        for name, variant in zip(names, (None, *variants), strict=True):
+            ctrl = "threshold" if variant is None else MpcController(v_min_mps=v_min, **_settings(variant))
+            cpu_ms: list[float] = []
+            if variant is not None:
+                ctrl.decide = _cpu_timed(ctrl.decide, cpu_ms)
+            start, cpu0 = time.perf_counter(), time.process_time()
             result = run(scenario, ctrl, seed=seed, overrides=overrides)
             walls[name].append(time.perf_counter() - start)
+            cpus[name].append(time.process_time() - cpu0)
             print(
-                f"{name:9s} wall {walls[name][-1]:7.2f} s  "
+                f"{name:9s} wall {walls[name][-1]:7.2f} s  cpu {cpus[name][-1]:6.2f} s  "
                 f"total_fuel_g {result.summary['total_fuel_g']:.1f}  "
                 f"platoons {result.summary.get('platoons_formed')}"
             )
-            if name == "mpc":
+            if variant is not None:
                 stats = ctrl.stats()
                 print(
                     f"          decision latency median {stats['latency_ms_median']:.2f} ms, "
-                    f"p99 {stats['latency_ms_p99']:.2f} ms over {stats['decisions']} decisions; "
-                    f"pairings {stats['pairings']}, plans kept {stats['plans_kept']}, QP solves "
+                    f"p99 {stats['latency_ms_p99']:.2f} ms (wall); CPU median "
+                    f"{np.median(cpu_ms):.2f} ms, p99 {np.percentile(cpu_ms, 99):.2f} ms over "
+                    f"{stats['decisions']} decisions; pairings {stats['pairings']} "
+                    f"(windowed {stats['window_pairings']}), plans kept {stats['plans_kept']}, QP solves "
                     f"{stats['solves']}, profiles kept {stats['profiles_kept']}, "
                     f"failures {stats['failures']}, fallbacks {stats['fallbacks']}"
                 )
-    ratio = float(np.median(walls["mpc"]) / np.median(walls["threshold"]))
-    print(
-        f"wall-time ratio mpc / threshold on {scenario} ({duration_s:g} s, seed {seed}, "
-        f"{rounds} rounds): {ratio:.2f}"
-    )
+    for name in names[1:]:
+        wall = float(np.median(walls[name]) / np.median(walls["threshold"]))
+        cpu = float(np.median(cpus[name]) / np.median(cpus["threshold"]))
+        print(
+            f"{name} / threshold on {scenario} ({duration_s:g} s, seed {seed}, {rounds} rounds): "
+            f"wall {wall:.2f}, cpu {cpu:.2f}"
+        )
+
+
+def _settings(variant: str) -> dict[str, float]:
+    """``name=value[,name=value]`` as MPC keyword settings (numbers)."""
+    out: dict[str, float] = {}
+    for item in filter(None, variant.split(",")):
+        key, _, value = item.partition("=")
+        out[key] = int(value) if value.lstrip("-").isdigit() else float(value)
+    return out
+
+
+def _cpu_timed(decide, cpu_ms: list[float]):
+    """``decide`` recording the CPU time (ms) of the calling thread per call into ``cpu_ms``."""
+
+    def timed(observation):
+        start = time.thread_time()
+        commands = decide(observation)
+        cpu_ms.append((time.thread_time() - start) * 1e3)
+        return commands
+
+    return timed
 
 
 def main() -> None:
@@ -203,7 +242,18 @@ def main() -> None:
     parser.add_argument("--no-sumo", action="store_true", help="skip the closed-loop SUMO runs")
     parser.add_argument("--scenario", default="single-junction", help="scenario of the closed-loop runs")
     parser.add_argument("--rounds", type=int, default=2, help="interleaved threshold/MPC rounds")
+    parser.add_argument(
+        "--mpc",
+        action="append",
+        default=None,
+        help="MPC settings of one variant, name=value[,name=value] (repeat to interleave variants)",
+    )
+    parser.add_argument("--sumo-only", action="store_true", help="only the closed-loop SUMO runs")
     args = parser.parse_args()
+    variants = tuple(args.mpc) if args.mpc else ("",)
+    if args.sumo_only:
+        sumo_wall_ratio(args.duration_s, args.scenario, args.rounds, variants=variants)
+        return
     stats = synthetic_latency(args.duration_s)
     print(
         f"synthetic closed loop ({args.duration_s:g} s, one junction): decision latency median "
@@ -216,7 +266,7 @@ def main() -> None:
     surrogate_gap()
     if not args.no_sumo:
         try:
-            sumo_wall_ratio(args.duration_s, args.scenario, args.rounds)
+            sumo_wall_ratio(args.duration_s, args.scenario, args.rounds, variants=variants)
         except Exception as exc:  # report, do not hide: the executor may be mid-change
             print(f"SUMO runs failed: {type(exc).__name__}: {exc}")
 

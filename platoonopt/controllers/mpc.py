@@ -56,6 +56,7 @@ from platoonopt.controllers.closing import close_step
 from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits
 from platoonopt.controllers.mpc_links import CommandLedger
 from platoonopt.controllers.mpc_members import MemberCommander
+from platoonopt.controllers.mpc_window import window_vehicles
 from platoonopt.controllers.mpc_zone import (
     Anchor,
     Member,
@@ -109,6 +110,9 @@ class MpcController:
             truck), where it is :data:`ELECTRIC_JOIN_GAP_S` at V0: a joined member within r1 closes by the
             CACC law at up to V̂f, and every such speed excursion loses the recuperation share of its
             kinetic energy (``docs/design/drafting-in-sumo.md``).
+        repair_window: on a detection, re-pair only the plan's last this many platoons and the new
+            vehicles, the plans ahead kept (:mod:`platoonopt.controllers.mpc_window`); 0 re-pairs the
+            whole zone.
     """
 
     name = "mpc"
@@ -132,6 +136,7 @@ class MpcController:
         join_gap_m: float | None = None,
         replan_tol_m: float = 2.0,
         replan_tol_mps: float = 0.5,
+        repair_window: int = 0,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -150,6 +155,7 @@ class MpcController:
         self.late_join_s = check_range("late_join_s", late_join_s, 0, 600)
         self.replan_tol_m = check_range("replan_tol_m", replan_tol_m, 0, 1000)
         self.replan_tol_mps = check_range("replan_tol_mps", replan_tol_mps, 0, 100)
+        self.repair_window = int(check_range("repair_window", repair_window, 0, 100))
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
         self.join_gap_m = None if join_gap_m is None else check_range("join_gap_m", join_gap_m, 0, 1000)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
@@ -196,6 +202,7 @@ class MpcController:
             late_joins=0,
             plans_kept=0,
             profiles_kept=0,
+            window_pairings=0,
         )
         self._plans: dict[str, JunctionPlan] = {}
         self._latency_s: list[float] = []
@@ -347,7 +354,9 @@ class MpcController:
         previous = self._plans.get(jid)
         vehicles, tables = self._zone_vehicles(jid, zone, obs, anchor)
         self._counts["pairings"] += 1
-        plan = self._solve_zone(jid, vehicles, obs.time_s)
+        held, plan = self._window_pairing(jid, zone, anchor, vehicles, obs, previous)
+        if plan is None:
+            plan = self._solve_zone(jid, vehicles, obs.time_s)
         if plan is None:
             self._counts["pairing_failures"] += 1
             for s in zone:
@@ -356,6 +365,9 @@ class MpcController:
             return
         states = {s.vehicle_id: s for s in zone}
         tracks: dict[str, Track | None] = {}
+        if held is not None:  # the vehicles ahead of the window keep their plans
+            self._members.follow(held, zone, jid, obs.time_s, out)
+            tracks.update(held.tracks)
         step_s = self._settings[jid].step_s
         for platoon in plan.platoons:
             for k, vid in enumerate(platoon.vehicle_ids):
@@ -394,6 +406,35 @@ class MpcController:
     def _solve_zone(self, jid: str, vehicles: list[PairingVehicle], now_s: float) -> PairingResult | None:
         """The optimal pairing of ``jid``'s zone (``None``: no plan, the fallback rule steers)."""
         return solve_zone(now_s, vehicles, self._settings[jid])
+
+    def _window_pairing(
+        self,
+        jid: str,
+        zone: list[VehicleState],
+        anchor: Anchor | None,
+        vehicles: list[PairingVehicle],
+        obs: Observation,
+        previous: JunctionPlan | None,
+    ) -> tuple[JunctionPlan | None, PairingResult | None]:
+        """The plan kept ahead of the window and the window's pairing (``mpc_window``), else (None, None)."""
+        if self.repair_window == 0 or previous is None:
+            return None, None
+        new = {s.vehicle_id for s in zone} - set(previous.key.vehicle_ids)
+        old_zone = [s for s in zone if s.vehicle_id not in new]
+        held = (
+            self._kept_plan(jid, plan_key(old_zone, anchor, self._links.joined), old_zone, obs)
+            if new
+            else None
+        )
+        split = None if held is None else window_vehicles(vehicles, held.tracks, new, self.repair_window)
+        if split is None:
+            return None, None
+        window, fixed = split
+        plan = self._solve_zone(jid, window, obs.time_s)
+        if plan is None:
+            return None, None
+        self._counts["window_pairings"] += 1
+        return dataclasses.replace(held, tracks={v: held.tracks[v] for v in fixed}), plan
 
     def _kept_plan(
         self, jid: str, key: PlanKey, zone: list[VehicleState], obs: Observation
