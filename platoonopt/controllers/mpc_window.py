@@ -59,7 +59,7 @@ def window_vehicles(
         pred = tracks[v.vehicle_id].predecessor_id
         if pred is None or pred != (old[i - 1].vehicle_id if i else ahead_id):
             starts.append(i)  # (the first vehicle may instead complete the anchor's platoon)
-    if len(starts) <= platoons:
+    if platoons > len(starts) or starts[-platoons] == 0:
         return None  # the window covers the zone
     first = starts[-platoons]
     boundary = old[first - 1]
