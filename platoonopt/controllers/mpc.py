@@ -64,6 +64,7 @@ from platoonopt.controllers.mpc_zone import (
     pairing_vehicles,
     plan_key,
     planning_decel_mps2,
+    ranked_vehicles,
     solve_zone,
     zone_anchor,
 )
@@ -352,10 +353,10 @@ class MpcController:
             self._plans[jid] = dataclasses.replace(previous, key=plan_key(zone, anchor, self._links.joined))
             return
         previous = self._plans.get(jid)
-        vehicles, tables = self._zone_vehicles(jid, zone, obs, anchor)
         self._counts["pairings"] += 1
-        held, plan = self._window_pairing(jid, zone, anchor, vehicles, obs, previous)
+        held, plan, tables = self._window_pairing(jid, zone, anchor, obs, previous)
         if plan is None:
+            vehicles, tables = self._zone_vehicles(jid, zone, obs, anchor)
             plan = self._solve_zone(jid, vehicles, obs.time_s)
         if plan is None:
             self._counts["pairing_failures"] += 1
@@ -412,29 +413,35 @@ class MpcController:
         jid: str,
         zone: list[VehicleState],
         anchor: Anchor | None,
-        vehicles: list[PairingVehicle],
         obs: Observation,
         previous: JunctionPlan | None,
-    ) -> tuple[JunctionPlan | None, PairingResult | None]:
-        """The plan kept ahead of the window and the window's pairing (``mpc_window``), else (None, None)."""
+    ) -> tuple[JunctionPlan | None, PairingResult | None, dict[str, ArrivalTable]]:
+        """The plan kept ahead of the window, the window's pairing and its vehicles' tables
+        (:mod:`~platoonopt.controllers.mpc_window`); (None, None, {}): re-pair the whole zone."""
         if self.repair_window == 0 or previous is None:
-            return None, None
+            return None, None, {}
         new = {s.vehicle_id for s in zone} - set(previous.key.vehicle_ids)
+        if not new:
+            return None, None, {}
         old_zone = [s for s in zone if s.vehicle_id not in new]
-        held = (
-            self._kept_plan(jid, plan_key(old_zone, anchor, self._links.joined), old_zone, obs)
-            if new
-            else None
+        held = self._kept_plan(jid, plan_key(old_zone, anchor, self._links.joined), old_zone, obs)
+        if held is None:
+            return None, None, {}
+        ctx = self._context()
+        ranked = ranked_vehicles(
+            zone, anchor, ctx, jid, obs.time_s, self._routes, self._detected, self._links.joined
         )
-        split = None if held is None else window_vehicles(vehicles, held.tracks, new, self.repair_window)
+        split = window_vehicles(ranked, held.tracks, new, self.repair_window)
         if split is None:
-            return None, None
-        window, fixed = split
-        plan = self._solve_zone(jid, window, obs.time_s)
+            return None, None, {}
+        (boundary, *movers), fixed = split
+        window_ids = {v.vehicle_id for v in movers}
+        window, tables = self._zone_vehicles(jid, [s for s in zone if s.vehicle_id in window_ids], obs, None)
+        plan = self._solve_zone(jid, [boundary, *window], obs.time_s)
         if plan is None:
-            return None, None
+            return None, None, {}
         self._counts["window_pairings"] += 1
-        return dataclasses.replace(held, tracks={v: held.tracks[v] for v in fixed}), plan
+        return dataclasses.replace(held, tracks={v: held.tracks[v] for v in fixed}), plan, tables
 
     def _kept_plan(
         self, jid: str, key: PlanKey, zone: list[VehicleState], obs: Observation

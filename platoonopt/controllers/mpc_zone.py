@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -106,27 +106,41 @@ def pairing_vehicles(
     joined: Mapping[str, str],
 ) -> tuple[list[PairingVehicle], dict[str, ArrivalTable]]:
     """The pairing's vehicles (the last one past the junction first, as anchor) and their tables."""
-    vehicles, tables = [], {}
-    d1_m = ctx.junction(jid).d1_m
+    ranked = ranked_vehicles(zone, anchor, ctx, jid, now_s, routes, detected, joined)
     dists = [max(s.dist_to_junction_m, 0.0) for s in zone]
     speeds = [min(max(s.speed_mps, 0.0), ctx.v_cap_mps) for s in zone]
     families = [tab.tables(dists, speeds) for tab in tabulators]
-    for i, s in enumerate(zone):
-        table = envelope(*(f[i] for f in families))
-        tables[s.vehicle_id] = table
-        vehicles.append(
-            PairingVehicle(
-                s.vehicle_id,
-                table,
-                routes.get(s.vehicle_id, ()),
-                committed_to=joined.get(s.vehicle_id),
-                order_s=detected.get(s.vehicle_id, now_s - (d1_m - s.dist_to_junction_m) / ctx.v0_mps),
-            )
+    tables = {s.vehicle_id: envelope(*(f[i] for f in families)) for i, s in enumerate(zone)}
+    vehicles = [v if v.passed_at_s is not None else replace(v, table=tables[v.vehicle_id]) for v in ranked]
+    return vehicles, tables
+
+
+def ranked_vehicles(
+    zone: Sequence[VehicleState],
+    anchor: Anchor | None,
+    ctx: ControlContext,
+    jid: str,
+    now_s: float,
+    routes: Mapping[str, tuple[str, ...]],
+    detected: Mapping[str, float],
+    joined: Mapping[str, str],
+) -> list[PairingVehicle]:
+    """The pairing's vehicles without their arrival tables: routes, links and FIFO ranks."""
+    d1_m = ctx.junction(jid).d1_m
+    vehicles = [
+        PairingVehicle(
+            s.vehicle_id,
+            None,
+            routes.get(s.vehicle_id, ()),
+            committed_to=joined.get(s.vehicle_id),
+            order_s=detected.get(s.vehicle_id, now_s - (d1_m - s.dist_to_junction_m) / ctx.v0_mps),
         )
+        for s in zone
+    ]
     if anchor is not None:
         last, ahead = anchor
         vehicles.insert(0, PairingVehicle(last.vehicle_id, None, last.route_edges, last.time_s, ahead))
-    return vehicles, tables
+    return vehicles
 
 
 def solve_zone(
