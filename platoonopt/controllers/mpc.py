@@ -137,7 +137,7 @@ class MpcController:
         join_gap_m: float | None = None,
         replan_tol_m: float = 2.0,
         replan_tol_mps: float = 0.5,
-        repair_window: int = 0,
+        repair_window: int = 1,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)

@@ -62,6 +62,7 @@ class NetworkMpcController(MpcController):
 
     def __init__(self, cascade_share: float = DEFAULT_CASCADE_SHARE, **mpc: object) -> None:
         self.cascade_share = check_range("cascade_share", cascade_share, 0, 1)
+        mpc.setdefault("repair_window", 0)  # a window's boundary vehicle would drop its platoon's tail
         super().__init__(**mpc)  # type: ignore[arg-type]
 
     def reset(self, context: ControlContext) -> None:
