@@ -418,7 +418,7 @@ class MpcController:
     ) -> tuple[JunctionPlan | None, PairingResult | None, dict[str, ArrivalTable]]:
         """The plan kept ahead of the window, the window's pairing and its vehicles' tables
         (:mod:`~platoonopt.controllers.mpc_window`); (None, None, {}): re-pair the whole zone."""
-        if self.repair_window == 0 or previous is None:
+        if self.repair_window == 0 or previous is None or not self._window_allowed(zone, obs):
             return None, None, {}
         new = {s.vehicle_id for s in zone} - set(previous.key.vehicle_ids)
         if not new:
@@ -442,6 +442,10 @@ class MpcController:
             return None, None, {}
         self._counts["window_pairings"] += 1
         return dataclasses.replace(held, tracks={v: held.tracks[v] for v in fixed}), plan, tables
+
+    def _window_allowed(self, zone: list[VehicleState], obs: Observation) -> bool:
+        """Whether a detection may re-pair only a window of the zone."""
+        return True
 
     def _kept_plan(
         self, jid: str, key: PlanKey, zone: list[VehicleState], obs: Observation

@@ -62,7 +62,6 @@ class NetworkMpcController(MpcController):
 
     def __init__(self, cascade_share: float = DEFAULT_CASCADE_SHARE, **mpc: object) -> None:
         self.cascade_share = check_range("cascade_share", cascade_share, 0, 1)
-        mpc.setdefault("repair_window", 0)  # a window's boundary vehicle would drop its platoon's tail
         super().__init__(**mpc)  # type: ignore[arg-type]
 
     def reset(self, context: ControlContext) -> None:
@@ -79,6 +78,10 @@ class NetworkMpcController(MpcController):
             dataclasses.replace(v, tail=tails[v.vehicle_id]) if tails.get(v.vehicle_id) else v
             for v in vehicles
         ], tables
+
+    def _window_allowed(self, zone: list[VehicleState], obs: Observation) -> bool:
+        """The window only where no zone vehicle has a tail (its boundary vehicle carries none)."""
+        return not platoon_tails(obs, {s.vehicle_id for s in zone}, self.max_platoon_size - 1)
 
     def _solve_zone(self, jid: str, vehicles: list[PairingVehicle], now_s: float) -> PairingResult | None:
         """The pairing with the tails; where they leave no feasible plan (a vehicle detected next
