@@ -166,6 +166,7 @@ def sumo_wall_ratio(
     rounds: int = 2,
     seed: int = 0,
     variants: tuple[str, ...] = ("",),
+    drain: bool = False,
 ) -> None:
     """Threshold and MPC runs of the same scenario and seed, interleaved ``rounds`` times (the
     machine's load hits both alike); the ratio is of the median wall times. ``variants``: MPC
@@ -175,7 +176,11 @@ def sumo_wall_ratio(
     from platoonopt.scenario import load_scenario
     from platoonopt.sumo.executor import run
 
-    overrides = {"duration_s": duration_s}
+    overrides: dict[str, float] = {"duration_s": duration_s}
+    if drain:  # go on until every vehicle left, as the compare's runs do
+        from platoonopt.params import DEFAULT_DRAIN_S
+
+        overrides["drain_s"] = DEFAULT_DRAIN_S
     v_min = load_scenario(scenario, overrides).params.v_min_mps
     names = ["threshold", *(f"mpc {v}".strip() for v in variants)]
     walls: dict[str, list[float]] = {name: [] for name in names}
@@ -249,10 +254,12 @@ def main() -> None:
         help="MPC settings of one variant, name=value[,name=value] (repeat to interleave variants)",
     )
     parser.add_argument("--sumo-only", action="store_true", help="only the closed-loop SUMO runs")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the closed-loop runs")
+    parser.add_argument("--drain", action="store_true", help="closed-loop runs drain, as the compare's")
     args = parser.parse_args()
     variants = tuple(args.mpc) if args.mpc else ("",)
     if args.sumo_only:
-        sumo_wall_ratio(args.duration_s, args.scenario, args.rounds, variants=variants)
+        sumo_wall_ratio(args.duration_s, args.scenario, args.rounds, args.seed, variants, args.drain)
         return
     stats = synthetic_latency(args.duration_s)
     print(
@@ -266,7 +273,7 @@ def main() -> None:
     surrogate_gap()
     if not args.no_sumo:
         try:
-            sumo_wall_ratio(args.duration_s, args.scenario, args.rounds, variants=variants)
+            sumo_wall_ratio(args.duration_s, args.scenario, args.rounds, args.seed, variants, args.drain)
         except Exception as exc:  # report, do not hide: the executor may be mid-change
             print(f"SUMO runs failed: {type(exc).__name__}: {exc}")
 

@@ -115,7 +115,7 @@ class MpcController:
             kinetic energy (``docs/design/drafting-in-sumo.md``).
         repair_window: on a detection, re-pair only the plan's last this many platoons and the new
             vehicles, the plans ahead kept (:mod:`platoonopt.controllers.mpc_window`); 0 re-pairs the
-            whole zone.
+            whole zone (the default: a window of 1 costs ~0.3 % fuel on i210, docs/design/mpc.md).
     """
 
     name = "mpc"
@@ -139,7 +139,7 @@ class MpcController:
         join_gap_m: float | None = None,
         replan_tol_m: float = 2.0,
         replan_tol_mps: float = 0.5,
-        repair_window: int = 1,
+        repair_window: int = 0,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)

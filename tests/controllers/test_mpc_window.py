@@ -124,5 +124,6 @@ def test_a_window_covering_the_zone_re_pairs_as_the_full_pairing_in_closed_loop(
 
 
 def test_repair_window_is_validated() -> None:
+    assert MpcController().repair_window == 0  # whole-zone re-pairing unless asked
     with pytest.raises(ConfigError, match="repair_window"):
         MpcController(repair_window=-1)
