@@ -10,7 +10,7 @@ executor changed, a vehicle leaving the zone -- or a vehicle strayed from its pl
 ``replan_tol_m`` / ``replan_tol_mps``; otherwise the plan is kept and followed, a member off its
 profile gets a new QP profile to the same slot, and a member whose slot a re-pairing keeps keeps its
 profile (:mod:`platoonopt.controllers.replan`; ``replan_tol_m=0`` re-plans every period). A
-detection re-pairs only the plan's last ``repair_window`` platoons and the new vehicles, the plans
+detection re-pairs only the plan's last ``repair_window`` platoons (if > 0) and the new vehicles, the plans
 ahead kept, where that holds (:mod:`platoonopt.controllers.mpc_window`).
 ``JoinPlatoon`` puts each trailing member behind its predecessor in the plan;
 a changed plan sends ``LeavePlatoon``/``JoinPlatoon``. A trailing member the pairing lets join late
