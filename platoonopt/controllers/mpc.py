@@ -9,7 +9,9 @@ something the pairing reads changed -- a detection, a passage off its planned ti
 executor changed, a vehicle leaving the zone -- or a vehicle strayed from its plan by more than
 ``replan_tol_m`` / ``replan_tol_mps``; otherwise the plan is kept and followed, a member off its
 profile gets a new QP profile to the same slot, and a member whose slot a re-pairing keeps keeps its
-profile (:mod:`platoonopt.controllers.replan`; ``replan_tol_m=0`` re-plans every period).
+profile (:mod:`platoonopt.controllers.replan`; ``replan_tol_m=0`` re-plans every period). A
+detection re-pairs only the plan's last ``repair_window`` platoons (if > 0) and the new vehicles, the plans
+ahead kept, where that holds (:mod:`platoonopt.controllers.mpc_window`).
 ``JoinPlatoon`` puts each trailing member behind its predecessor in the plan;
 a changed plan sends ``LeavePlatoon``/``JoinPlatoon``. A trailing member the pairing lets join late
 (it cannot reach its slot; see ``late_join_s`` in :mod:`~platoonopt.controllers.pairing`) chases at
@@ -56,6 +58,7 @@ from platoonopt.controllers.closing import close_step
 from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits
 from platoonopt.controllers.mpc_links import CommandLedger
 from platoonopt.controllers.mpc_members import MemberCommander
+from platoonopt.controllers.mpc_window import window_vehicles
 from platoonopt.controllers.mpc_zone import (
     Anchor,
     Member,
@@ -63,6 +66,7 @@ from platoonopt.controllers.mpc_zone import (
     pairing_vehicles,
     plan_key,
     planning_decel_mps2,
+    ranked_vehicles,
     solve_zone,
     zone_anchor,
 )
@@ -109,6 +113,9 @@ class MpcController:
             truck), where it is :data:`ELECTRIC_JOIN_GAP_S` at V0: a joined member within r1 closes by the
             CACC law at up to V̂f, and every such speed excursion loses the recuperation share of its
             kinetic energy (``docs/design/drafting-in-sumo.md``).
+        repair_window: on a detection, re-pair only the plan's last this many platoons and the new
+            vehicles, the plans ahead kept (:mod:`platoonopt.controllers.mpc_window`); 0 re-pairs the
+            whole zone (the default: a window of 1 costs ~0.3 % fuel on i210, docs/design/mpc.md).
     """
 
     name = "mpc"
@@ -132,6 +139,7 @@ class MpcController:
         join_gap_m: float | None = None,
         replan_tol_m: float = 2.0,
         replan_tol_mps: float = 0.5,
+        repair_window: int = 0,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -150,6 +158,7 @@ class MpcController:
         self.late_join_s = check_range("late_join_s", late_join_s, 0, 600)
         self.replan_tol_m = check_range("replan_tol_m", replan_tol_m, 0, 1000)
         self.replan_tol_mps = check_range("replan_tol_mps", replan_tol_mps, 0, 100)
+        self.repair_window = int(check_range("repair_window", repair_window, 0, 100))
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
         self.join_gap_m = None if join_gap_m is None else check_range("join_gap_m", join_gap_m, 0, 1000)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
@@ -196,6 +205,7 @@ class MpcController:
             late_joins=0,
             plans_kept=0,
             profiles_kept=0,
+            window_pairings=0,
         )
         self._plans: dict[str, JunctionPlan] = {}
         self._latency_s: list[float] = []
@@ -345,9 +355,11 @@ class MpcController:
             self._plans[jid] = dataclasses.replace(previous, key=plan_key(zone, anchor, self._links.joined))
             return
         previous = self._plans.get(jid)
-        vehicles, tables = self._zone_vehicles(jid, zone, obs, anchor)
         self._counts["pairings"] += 1
-        plan = self._solve_zone(jid, vehicles, obs.time_s)
+        held, plan, tables = self._window_pairing(jid, zone, anchor, obs, previous)
+        if plan is None:
+            vehicles, tables = self._zone_vehicles(jid, zone, obs, anchor)
+            plan = self._solve_zone(jid, vehicles, obs.time_s)
         if plan is None:
             self._counts["pairing_failures"] += 1
             for s in zone:
@@ -356,6 +368,9 @@ class MpcController:
             return
         states = {s.vehicle_id: s for s in zone}
         tracks: dict[str, Track | None] = {}
+        if held is not None:  # the vehicles ahead of the window keep their plans
+            self._members.follow(held, zone, jid, obs.time_s, out)
+            tracks.update(held.tracks)
         step_s = self._settings[jid].step_s
         for platoon in plan.platoons:
             for k, vid in enumerate(platoon.vehicle_ids):
@@ -394,6 +409,45 @@ class MpcController:
     def _solve_zone(self, jid: str, vehicles: list[PairingVehicle], now_s: float) -> PairingResult | None:
         """The optimal pairing of ``jid``'s zone (``None``: no plan, the fallback rule steers)."""
         return solve_zone(now_s, vehicles, self._settings[jid])
+
+    def _window_pairing(
+        self,
+        jid: str,
+        zone: list[VehicleState],
+        anchor: Anchor | None,
+        obs: Observation,
+        previous: JunctionPlan | None,
+    ) -> tuple[JunctionPlan | None, PairingResult | None, dict[str, ArrivalTable]]:
+        """The plan kept ahead of the window, the window's pairing and its vehicles' tables
+        (:mod:`~platoonopt.controllers.mpc_window`); (None, None, {}): re-pair the whole zone."""
+        if self.repair_window == 0 or previous is None or not self._window_allowed(zone, obs):
+            return None, None, {}
+        new = {s.vehicle_id for s in zone} - set(previous.key.vehicle_ids)
+        if not new:
+            return None, None, {}
+        old_zone = [s for s in zone if s.vehicle_id not in new]
+        held = self._kept_plan(jid, plan_key(old_zone, anchor, self._links.joined), old_zone, obs)
+        if held is None:
+            return None, None, {}
+        ctx = self._context()
+        ranked = ranked_vehicles(
+            zone, anchor, ctx, jid, obs.time_s, self._routes, self._detected, self._links.joined
+        )
+        split = window_vehicles(ranked, held.tracks, new, self.repair_window)
+        if split is None:
+            return None, None, {}
+        (boundary, *movers), fixed = split
+        window_ids = {v.vehicle_id for v in movers}
+        window, tables = self._zone_vehicles(jid, [s for s in zone if s.vehicle_id in window_ids], obs, None)
+        plan = self._solve_zone(jid, [boundary, *window], obs.time_s)
+        if plan is None:
+            return None, None, {}
+        self._counts["window_pairings"] += 1
+        return dataclasses.replace(held, tracks={v: held.tracks[v] for v in fixed}), plan, tables
+
+    def _window_allowed(self, zone: list[VehicleState], obs: Observation) -> bool:
+        """Whether a detection may re-pair only a window of the zone."""
+        return True
 
     def _kept_plan(
         self, jid: str, key: PlanKey, zone: list[VehicleState], obs: Observation

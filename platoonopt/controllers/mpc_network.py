@@ -79,6 +79,10 @@ class NetworkMpcController(MpcController):
             for v in vehicles
         ], tables
 
+    def _window_allowed(self, zone: list[VehicleState], obs: Observation) -> bool:
+        """The window only where no zone vehicle has a tail (its boundary vehicle carries none)."""
+        return not platoon_tails(obs, {s.vehicle_id for s in zone}, self.max_platoon_size - 1)
+
     def _solve_zone(self, jid: str, vehicles: list[PairingVehicle], now_s: float) -> PairingResult | None:
         """The pairing with the tails; where they leave no feasible plan (a vehicle detected next
         cannot wait for a tail to pass), the per-junction pairing without them."""
