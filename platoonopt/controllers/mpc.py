@@ -109,6 +109,10 @@ class MpcController:
             truck), where it is :data:`ELECTRIC_JOIN_GAP_S` at V0: a joined member within r1 closes by the
             CACC law at up to V̂f, and every such speed excursion loses the recuperation share of its
             kinetic energy (``docs/design/drafting-in-sumo.md``).
+        fallback_joins: a vehicle whose pairing or QP solve fails is handed to the threshold rule
+            (True) or released uncoordinated, leaving its platoon (False). ``None``: True, except with
+            a cost model in Wh, where the threshold rule's joins lose energy at every measured r > 0
+            and the best threshold is no coordination (``docs/design/drafting-in-sumo.md``).
     """
 
     name = "mpc"
@@ -132,6 +136,7 @@ class MpcController:
         join_gap_m: float | None = None,
         replan_tol_m: float = 2.0,
         replan_tol_mps: float = 0.5,
+        fallback_joins: bool | None = None,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -152,6 +157,7 @@ class MpcController:
         self.replan_tol_mps = check_range("replan_tol_mps", replan_tol_mps, 0, 100)
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
         self.join_gap_m = None if join_gap_m is None else check_range("join_gap_m", join_gap_m, 0, 1000)
+        self.fallback_joins = None if fallback_joins is None else check_bool("fallback_joins", fallback_joins)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
         self._ctx: ControlContext | None = None
 
@@ -182,7 +188,8 @@ class MpcController:
         self._detected: dict[str, float] = {}  # vehicle -> detection time (its FIFO rank)
         self._passed: dict[str, Passed] = {}
         join_gap_m = self.join_gap_m
-        if join_gap_m is None and getattr(fuel, "cost_unit", "g") == "Wh":
+        electric = getattr(fuel, "cost_unit", "g") == "Wh"
+        if join_gap_m is None and electric:
             join_gap_m = ELECTRIC_JOIN_GAP_S * context.v0_mps
         self._links = CommandLedger(join_gap_m)
         self._closing: dict[str, tuple[str, bool]] = {}  # follower past its junction -> (junction, seen zone)
@@ -210,6 +217,7 @@ class MpcController:
             self.hold_s,
             self.replan_tol_m,
             self.replan_tol_mps,
+            not electric if self.fallback_joins is None else self.fallback_joins,
         )
 
     def _pairing_settings(self, fuel: object, info: JunctionInfo) -> PairingSettings:

@@ -53,6 +53,7 @@ class MemberCommander:
         hold_s: float,
         replan_tol_m: float,
         replan_tol_mps: float,
+        fallback_joins: bool = True,
     ) -> None:
         self.ctx = ctx
         self.qp = qp
@@ -63,6 +64,7 @@ class MemberCommander:
         self.hold_s = hold_s
         self.replan_tol_m = replan_tol_m
         self.replan_tol_mps = replan_tol_mps
+        self.fallback_joins = fallback_joins
         self.chasing: set[str] = set()
         self.observation = Observation(0.0)
 
@@ -169,9 +171,17 @@ class MemberCommander:
         return Track("profile", now_s, dist_m, speed_mps, track.arrival_s, track.predecessor_id, profile)
 
     def use_fallback(self, vid: str, jid: str, fb: list[Command], out: list[Command]) -> None:
-        """Hand ``vid`` to the threshold rule and use its commands for it."""
+        """Hand ``vid`` to the threshold rule and use its commands for it.
+
+        Without ``fallback_joins`` the fallback is no coordination instead: ``vid`` is released and
+        leaves the platoon it was planned into (the threshold rule would form platoons the plan did not).
+        """
         ledger = self.ledger
         self.counts["fallbacks"] += 1
+        if not self.fallback_joins:
+            ledger.release(vid, out)
+            ledger.set_membership(vid, None, jid, out)
+            return
         steered = self.fallback.steer(vid, self.observation)
         ledger.note_fallback(steered)
         mine = [c for c in fb + steered if isinstance(c, SetSpeed | ReleaseSpeed) and c.vehicle_id == vid]

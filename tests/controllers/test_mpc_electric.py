@@ -10,6 +10,7 @@ from platoonopt.consumption import PlatoonEnergy
 from platoonopt.controllers.base import JoinPlatoon, SetSpeed
 from platoonopt.controllers.mpc import ELECTRIC_JOIN_GAP_S, MpcController
 from platoonopt.controllers.pairing import PairingSettings
+from platoonopt.errors import ConfigError
 from platoonopt.params import RunParams
 from platoonopt.scenario.drafting import cost_model
 from tests.controllers.test_mpc import V0, V_CAP, Plant, Truck, context, joins
@@ -71,3 +72,34 @@ def test_the_nlp_plans_on_the_smooth_battery_rate_and_beats_the_qp() -> None:
         V0, abs=1e-6
     )
     assert n.fuel_g(ELECTRIC) <= q.fuel_g(ELECTRIC) + 1e-6  # Wh: the exact model, not the surrogate
+
+
+def run_failing(fallback_joins: bool | None) -> tuple[MpcController, Plant]:
+    # a jerk limit no catch-up can meet and no late joins: every QP fails, the fallback steers
+    kw = dict(jerk_mps3=1e-6, late_join_s=0.0, fallback_joins=fallback_joins)
+    ctrl = MpcController(platoon_gap_s=1.0, **kw)
+    ctrl.reset(dataclasses.replace(context(20000.0), fuel_model=ELECTRIC))
+    plant = Plant([Truck("a", "main", 1.0), Truck("b", "ramp", 7.0)])
+    plant.run(ctrl, 150.0)
+    return ctrl, plant
+
+
+def test_a_failed_solve_in_wh_falls_back_to_no_coordination() -> None:
+    ctrl, plant = run_failing(None)
+    stats = ctrl.stats()
+    assert stats["failures"] > 0 and stats["fallbacks"] >= stats["failures"]
+    assert joins(plant) == []  # the threshold rule (r = 10 s > 6 s) would have paired them
+    assert max(t.max_speed_mps for t in plant.trucks) < V0 + 0.1  # no chase at up to V̂f
+    assert all(t.passed_s is not None for t in plant.trucks)
+
+
+def test_the_threshold_fallback_can_still_be_asked_for_in_wh() -> None:
+    ctrl, plant = run_failing(True)
+    assert ctrl.stats()["failures"] > 0
+    assert joins(plant)[0] == ("b", "a")
+    assert plant.trucks[1].max_speed_mps > V0 + 0.5
+
+
+def test_fallback_joins_is_checked() -> None:
+    with pytest.raises(ConfigError, match="fallback_joins"):
+        MpcController(fallback_joins="maybe")  # type: ignore[arg-type]
