@@ -73,12 +73,16 @@ from platoonopt.controllers.threshold import ThresholdController
 from platoonopt.errors import check_bool, check_range
 from platoonopt.params import BOUNDS, RunParams
 
-__all__ = ["ELECTRIC_JOIN_GAP_S", "MpcController", "planning_decel_mps2"]
+__all__ = ["ELECTRIC_JOIN_GAP_S", "ELECTRIC_MEMBER_MARGIN_WH", "MpcController", "planning_decel_mps2"]
 
 _DEFAULTS = RunParams()
 #: With the electric truck a member planned behind a predecessor joins it (and may switch to CACC)
 #: only within this time gap (s, at V0) or at the junction: see ``join_gap_m``.
 ELECTRIC_JOIN_GAP_S = 3.0
+#: With the electric truck a member behind another member (not a platoon's first follower) joins only
+#: when its predicted saving exceeds this bound (Wh): in SUMO such members realized 120-170 Wh less
+#: than planned on average (single-junction, D2 = 5 km), first followers 30-70 Wh.
+ELECTRIC_MEMBER_MARGIN_WH = 150.0
 
 
 class MpcController:
@@ -113,6 +117,9 @@ class MpcController:
             (True) or released uncoordinated, leaving its platoon (False). ``None``: True, except with
             a cost model in Wh, where the threshold rule's joins lose energy at every measured r > 0
             and the best threshold is no coordination (``docs/design/drafting-in-sumo.md``).
+        member_margin_wh: robustness margin (in the cost unit) of every member behind another member,
+            ``PairingSettings.member_margin_g``. ``None``: 0 in grams, :data:`ELECTRIC_MEMBER_MARGIN_WH`
+            in Wh.
     """
 
     name = "mpc"
@@ -137,6 +144,7 @@ class MpcController:
         replan_tol_m: float = 2.0,
         replan_tol_mps: float = 0.5,
         fallback_joins: bool | None = None,
+        member_margin_wh: float | None = None,
     ) -> None:
         b = BOUNDS["v_min_mps"]
         self.v_min_mps = check_range("v_min_mps", v_min_mps, b.lo, b.hi, lo_open=True)
@@ -158,6 +166,8 @@ class MpcController:
         self.closing_time_s = check_range("closing_time_s", closing_time_s, 0, 600, lo_open=True)
         self.join_gap_m = None if join_gap_m is None else check_range("join_gap_m", join_gap_m, 0, 1000)
         self.fallback_joins = None if fallback_joins is None else check_bool("fallback_joins", fallback_joins)
+        margin = member_margin_wh
+        self.member_margin_wh = None if margin is None else check_range("member_margin_wh", margin, 0, 1e6)
         self._fallback = ThresholdController(threshold_s, self.platoon_gap_s, self.max_platoon_size)
         self._ctx: ControlContext | None = None
 
@@ -237,7 +247,13 @@ class MpcController:
             late_join_s=self.late_join_s,
             chase_beyond_platoon=self.chase_beyond_platoon,
             value_of_time_g_per_s=ctx.value_of_time_g_per_s,
+            member_margin_g=self._member_margin(fuel),
         )
+
+    def _member_margin(self, fuel: object) -> float:
+        if self.member_margin_wh is not None:
+            return self.member_margin_wh
+        return ELECTRIC_MEMBER_MARGIN_WH if getattr(fuel, "cost_unit", "g") == "Wh" else 0.0
 
     def decide(self, observation: Observation) -> Sequence[Command]:
         start = time.perf_counter()

@@ -190,7 +190,7 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
     for i in range(1, n):
         shared = shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
         credited = max(shared - ordered[i].credited_m, 0.0) if ordered[i].credited_m > 0 else shared
-        follow[i] = platoon_saving_g(credited, settings) + settings.join_cost_g
+        follow[i] = platoon_saving_g(credited, settings) + settings.join_cost_g + settings.member_margin_g
         if shared <= 0:  # no common road after the junction: i cannot platoon behind i - 1
             member[i] = np.inf
             continue
@@ -214,12 +214,13 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         member[i] *= weight[i]
         lead[i] *= weight[i]
     first_follow = None
-    if settings.lead_saving_g_per_m:
+    if settings.lead_saving_g_per_m or settings.member_margin_g:
         shared_m = [0.0] + [
             shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
             for i in range(1, n)
         ]
-        first_follow = follow - settings.lead_saving_g_per_m * np.asarray(shared_m)
+        # a platoon's first follower also earns its leader's saving and carries no member margin
+        first_follow = follow - settings.lead_saving_g_per_m * np.asarray(shared_m) - settings.member_margin_g
     return PairingGrid(
         times,
         tuple(v.vehicle_id for v in ordered),

@@ -38,6 +38,10 @@ class PairingSettings:
         lead_saving_g_per_m: what a platoon's first member saves per metre while its first follower
             drafts it, credited to that follower (0 with the paper's ΔF2).
         join_cost_g: fixed cost of every trailing member (0 with the paper's model).
+        member_margin_g: robustness margin charged to every trailing member behind another member
+            (not a platoon's first follower): such a join is planned only when its predicted saving
+            exceeds this bound on the model's error (0: the plain model; see
+            :data:`~platoonopt.controllers.mpc.ELECTRIC_MEMBER_MARGIN_WH`).
         horizon_m, horizon_share: the network pairing's cascade horizon (m after the junction) and the
             weight of the shared road between D2 and it (:func:`~.downstream.shared_after_junction_m`);
             0: only D2 counts.
@@ -65,6 +69,7 @@ class PairingSettings:
     value_of_time_g_per_s: float = 0.0
     horizon_m: float = 0.0
     horizon_share: float = 1.0
+    member_margin_g: float = 0.0
 
     def __post_init__(self) -> None:
         check_range("gap_s", self.gap_s, 0, None)
@@ -77,6 +82,7 @@ class PairingSettings:
         check_range("value_of_time_g_per_s", self.value_of_time_g_per_s, 0, None)
         check_range("horizon_m", self.horizon_m, 0, None)
         check_range("horizon_share", self.horizon_share, 0, 1)
+        check_range("member_margin_g", self.member_margin_g, 0, None)
         if self.late_join_s > 0 and not 0 < self.v0_mps < self.v_cap_mps:
             raise ConfigError(
                 "v_cap_mps",
@@ -100,6 +106,7 @@ class PairingSettings:
         late_join_s: float = 0.0,
         chase_beyond_platoon: bool = False,
         value_of_time_g_per_s: float = 0.0,
+        member_margin_g: float = 0.0,
     ) -> PairingSettings:
         """Settings of one junction with θ, the savings and the chase gain taken from ``fuel_model``
         (a :class:`~platoonopt.consumption.CostModel`).
@@ -127,6 +134,7 @@ class PairingSettings:
             first - member,
             float(fuel_model.join_cost(v0_mps)),  # type: ignore[attr-defined]
             value_of_time_g_per_s,
+            member_margin_g=member_margin_g,
         )
 
     @property

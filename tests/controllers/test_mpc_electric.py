@@ -8,7 +8,7 @@ import pytest
 
 from platoonopt.consumption import PlatoonEnergy
 from platoonopt.controllers.base import JoinPlatoon, SetSpeed
-from platoonopt.controllers.mpc import ELECTRIC_JOIN_GAP_S, MpcController
+from platoonopt.controllers.mpc import ELECTRIC_JOIN_GAP_S, ELECTRIC_MEMBER_MARGIN_WH, MpcController
 from platoonopt.controllers.pairing import PairingSettings
 from platoonopt.errors import ConfigError
 from platoonopt.params import RunParams
@@ -103,3 +103,40 @@ def test_the_threshold_fallback_can_still_be_asked_for_in_wh() -> None:
 def test_fallback_joins_is_checked() -> None:
     with pytest.raises(ConfigError, match="fallback_joins"):
         MpcController(fallback_joins="maybe")  # type: ignore[arg-type]
+
+
+def three_in_a_row(member_margin_g: float) -> list[int]:
+    from platoonopt.controllers.maneuver import ManeuverLimits, arrival_table
+    from platoonopt.controllers.pairing import PairingVehicle, solve_pairing
+
+    limits = ManeuverLimits(0.66 * V0, V_CAP, 0.5, 1.0, V0)
+    s = PairingSettings.for_junction(
+        ELECTRIC, 5000.0, {"m0": 0.0}, gap_s=1.0, max_platoon_size=4, eta=0.1, v0_mps=V0, v_cap_mps=V_CAP,
+        member_margin_g=member_margin_g,
+    )  # fmt: skip
+    # detected 1 s apart at 1 km: each passes at its slot with no maneuver (ΔF1 = 0)
+    vehicles = [
+        PairingVehicle(f"v{i}", arrival_table(1000.0 - V0 * (2.0 - i), V0, limits, ELECTRIC), ("a", "m0"))
+        for i in range(3)
+    ]
+    return [len(p.vehicle_ids) for p in solve_pairing(2.0, vehicles, s).platoons]
+
+
+def test_the_member_margin_refuses_a_marginal_join_behind_a_follower() -> None:
+    member_wh = 5000.0 * ELECTRIC.platoon_saving_per_m(V0, 0.1, False) - ELECTRIC.join_cost(V0)
+    assert 0.0 < member_wh < ELECTRIC_MEMBER_MARGIN_WH  # the second follower's predicted saving (Wh)
+    assert three_in_a_row(0.0) == [3]  # the plain model takes it
+    assert sorted(three_in_a_row(ELECTRIC_MEMBER_MARGIN_WH)) == [1, 2]  # a pair still forms
+    assert three_in_a_row(member_wh - 1.0) == [3]  # a margin below the predicted saving keeps it
+
+
+def test_the_margin_is_the_electric_default_only() -> None:
+    from tests.controllers.test_mpc import context as fuel_context
+
+    electric, fuel = MpcController(), MpcController()
+    electric.reset(dataclasses.replace(context(5000.0), fuel_model=ELECTRIC))
+    fuel.reset(fuel_context(5000.0))
+    assert electric._settings["J1"].member_margin_g == ELECTRIC_MEMBER_MARGIN_WH
+    assert fuel._settings["J1"].member_margin_g == 0.0
+    with pytest.raises(ConfigError, match="member_margin_wh"):
+        MpcController(member_margin_wh=-1.0)
