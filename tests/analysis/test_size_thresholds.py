@@ -22,6 +22,7 @@ from platoonopt.analysis.size_thresholds import (
     size_thresholds,
 )
 from platoonopt.fuel import FuelModel
+from tests.helpers.analytic import thresholds_by_value_of_time
 
 HDV = FuelModel.from_sumo("HBEFA3/HDV_D_EU6")
 CAR = FuelModel.from_sumo("HBEFA3/PC_G_EU4")
@@ -104,12 +105,7 @@ def test_heavy_trucks_join_at_every_position() -> None:
 @pytest.fixture(scope="module")
 def cars() -> dict[float, tuple[float, tuple[float, ...]]]:
     """value of time -> (closed-loop r*, r(k)) for the passenger-car junction."""
-    out = {}
-    for vot in (0.0, 0.5):
-        j = ClosedLoopJunction(**CAR_JUNCTION, value_of_time_g_per_s=vot)
-        single = closed_loop_threshold(CAR, j).optimal_threshold_s
-        out[vot] = (single, closed_loop_size_thresholds(CAR, j, single).thresholds_s)
-    return out
+    return thresholds_by_value_of_time(CAR, CAR_JUNCTION)
 
 
 def test_interior_thresholds_fall_with_the_position(cars) -> None:

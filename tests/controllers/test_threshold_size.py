@@ -7,8 +7,6 @@ import dataclasses
 
 import pytest
 
-from platoonopt.analysis.closed_loop import ClosedLoopJunction, closed_loop_threshold
-from platoonopt.analysis.size_thresholds import closed_loop_size_thresholds
 from platoonopt.controllers.base import JoinPlatoon, JunctionInfo, Observation, make_controller
 from platoonopt.controllers.maneuver import arrival_table
 from platoonopt.controllers.mpc import MpcController
@@ -21,6 +19,7 @@ from tests.controllers.test_mpc import Plant, Truck
 from tests.controllers.test_mpc import context as mpc_context
 from tests.controllers.test_pairing import FUEL, LIMITS, THROUGH, V0, settings
 from tests.controllers.test_threshold import D1, approaching, context, detect
+from tests.helpers.analytic import thresholds_by_value_of_time
 
 
 def joins_of(controller, detections: list[tuple[str, float]], junction: JunctionInfo | None = None):
@@ -86,12 +85,7 @@ CAR_JUNCTION = dict(
 @pytest.fixture(scope="module")
 def analytic() -> dict[float, tuple[float, tuple[float, ...]]]:
     """value of time -> (the closed-loop threshold r*, the thresholds by position r(k))."""
-    out = {}
-    for vot in (0.0, 0.5):
-        j = ClosedLoopJunction(**CAR_JUNCTION, value_of_time_g_per_s=vot)
-        r = closed_loop_threshold(CARS, j).optimal_threshold_s
-        out[vot] = (r, closed_loop_size_thresholds(CARS, j, r).thresholds_s)
-    return out
+    return thresholds_by_value_of_time(CARS, CAR_JUNCTION)
 
 
 def test_a_value_of_time_makes_the_threshold_rule_coordinate_more(analytic) -> None:

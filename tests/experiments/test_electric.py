@@ -3,7 +3,6 @@ and a short real study on SUMO."""
 
 from __future__ import annotations
 
-import math
 import subprocess
 import sys
 
@@ -24,6 +23,7 @@ from platoonopt.experiments.electric import (
     study_findings,
 )
 from platoonopt.experiments.electric_report import command_text
+from tests.helpers.analytic import policy_row
 
 OFFSETS = (0.0, 40_000.0, -30_000.0)  # the demand differs by seed; the rules pair it away
 WIGGLE = (0.0, 3.0, -3.0)
@@ -32,18 +32,14 @@ WIGGLE = (0.0, 3.0, -3.0)
 def table(energy, r_star_s: float = 7.0) -> pd.DataFrame:
     """A sweep table; ``energy(policy, seed)`` gives a run's total battery energy (Wh), policy being
     ``"none"``, a grid r (s) or ``"r*"``."""
-    rows = []
-    for seed in range(3):
-        for policy in ["none", *GRID_S, "r*"]:
-            row = {"seed": seed, "status": "ok", "threshold_s.J1": math.nan}
-            row["total_energy_wh"] = 200_000.0 + OFFSETS[seed] + energy(policy, seed)
-            if policy == "none":
-                row.update(controller="none", threshold_s=math.nan)
-            elif policy == "r*":
-                row.update(controller="threshold", threshold_s=r_star_s, **{"threshold_s.J1": r_star_s})
-            else:
-                row.update(controller="threshold", threshold_s=float(policy))
-            rows.append(row)
+    rows = [
+        {
+            **policy_row(policy, seed, r_star_s),
+            "total_energy_wh": 200_000.0 + OFFSETS[seed] + energy(policy, seed),
+        }
+        for seed in range(3)
+        for policy in ["none", *GRID_S, "r*"]
+    ]
     return pd.DataFrame(rows)
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import math
 import re
 
 import pandas as pd
@@ -18,6 +17,7 @@ from platoonopt.experiments.validate import (
     summarise,
     validate,
 )
+from tests.helpers.analytic import policy_row
 
 CASE = ValidationCase("synthetic", "single-junction")
 GRID = (0.0, 10.0, 20.0)
@@ -25,17 +25,11 @@ GRID = (0.0, 10.0, 20.0)
 
 def table(fuel: dict[object, list[float]], r_star_s: float = 15.0) -> pd.DataFrame:
     """A sweep table: ``fuel`` maps "none", a grid r or "r*" to per-seed total fuel."""
-    rows = []
-    for policy, values in fuel.items():
-        for seed, f in enumerate(values):
-            row = {"seed": seed, "total_fuel_g": f, "status": "ok", "threshold_s.J1": math.nan}
-            if policy == "none":
-                row.update(controller="none", threshold_s=math.nan)
-            elif policy == "r*":
-                row.update(controller="threshold", threshold_s=r_star_s, **{"threshold_s.J1": r_star_s})
-            else:
-                row.update(controller="threshold", threshold_s=float(policy))
-            rows.append(row)
+    rows = [
+        {**policy_row(policy, seed, r_star_s), "total_fuel_g": f}
+        for policy, values in fuel.items()
+        for seed, f in enumerate(values)
+    ]
     return pd.DataFrame(rows)
 
 
