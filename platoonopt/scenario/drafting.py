@@ -82,10 +82,6 @@ def banding_error(model: EnergyModel, v_mps: float, position: str, gap_m: np.nda
 
 
 # ---------------------------------------------------------------------- the model side's cost
-TRUCK_MIN_GAP_M = 2.5
-"""SUMO's default ``minGap`` of the truck vClass, which the truck vTypes keep (m)."""
-
-
 def settled_gap_m(r2_m: float) -> float:
     """Bumper-to-bumper gap (m) of a settled CACC follower at V0, as the cost model prices it.
 
@@ -96,7 +92,7 @@ def settled_gap_m(r2_m: float) -> float:
     [16, 24) m, whose type SUMO drives, and the curve at 20.5 m (18.9 %) is within 0.2 % of that band's
     reduction (18.9 %).
     """
-    from platoonopt.scenario.demand import CACC_GAP_FRACTION
+    from platoonopt.scenario.demand import CACC_GAP_FRACTION, TRUCK_MIN_GAP_M
 
     return CACC_GAP_FRACTION * r2_m + TRUCK_MIN_GAP_M
 
