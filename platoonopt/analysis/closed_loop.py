@@ -321,7 +321,29 @@ class _Terms:
         return self.maneuver_g + self.credit_g + self.time_cost_g + self.merge_g
 
 
-def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, saving: float) -> _Terms:
+@dataclass(frozen=True)
+class _JunctionCosts:
+    """What every member cost at one junction shares, computed once: the exact integrator, the credit
+    per platooned metre of a first and of a later follower, and the fuel of one merge dip."""
+
+    integ: FuelIntegrator
+    saving_first: float
+    saving_later: float
+    dip_g: float
+
+    @classmethod
+    def of(cls, fuel_model: FuelModel, j: ClosedLoopJunction) -> _JunctionCosts:
+        integ = FuelIntegrator(fuel_model, j.v_cap_mps * 1.01 + 0.1)
+        dip_mps = merge_dip_mps(j.v0_mps, j.gap_s, j.accel_mps2, j.decel_mps2)
+        return cls(
+            integ,
+            _saving(fuel_model, j, True),
+            _saving(fuel_model, j, False),
+            merge_dip_fuel_g(integ, dip_mps, j.v0_mps, j.accel_mps2, j.decel_mps2),
+        )
+
+
+def _terms(j: ClosedLoopJunction, c: _JunctionCosts, s: np.ndarray, k: int) -> _Terms:
     """Every term of the k-th member's cost at total headways ``s`` (validated inputs)."""
     v0, vf, a, b = j.v0_mps, j.v_cap_mps, j.accel_mps2, j.decel_mps2
     d_b = (vf**2 - v0**2) / (2.0 * b)
@@ -330,11 +352,11 @@ def _terms(j: ClosedLoopJunction, integ: FuelIntegrator, s: np.ndarray, k: int, 
     t = np.minimum(time_gained_s(s, k, j.gap_s), t_cap)
     x = np.maximum(maneuver_distance_m(t, v0, vf, a, b) * (1.0 + _SLACK), j.d1_m)
     x = np.minimum(x, x_cap * (1.0 + _SLACK))
-    fuel = maneuver_fuel_g(integ, t, x, j.d1_m, v0, vf, a, b)
+    fuel = maneuver_fuel_g(c.integ, t, x, j.d1_m, v0, vf, a, b)
     plat = platooned_distance_m(x, j.d1_m, j.d2_m) * credited(k, v0, j.r2_m)
+    saving = c.saving_first if k == 1 else c.saving_later
     # Member k dips when any of the k links ahead of it (its own included) merges two approaches.
-    dips = 1.0 - (1.0 - j.cross_share) ** k
-    merge = dips * merge_dip_fuel_g(integ, merge_dip_mps(v0, j.gap_s, a, b), v0, a, b)
+    merge = (1.0 - (1.0 - j.cross_share) ** k) * c.dip_g
     return _Terms(t, x, plat, fuel, -saving * plat, -j.value_of_time_g_per_s * t, merge)
 
 
@@ -346,11 +368,10 @@ def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJuncti
     the follower meets its leader at the junction (maneuver distance D1) and is platooned over all of
     D2, at no value of time, it is exactly the complete variant's ΔTC (eq. ``Eq:final_fuel_consumption``).
     """
-    integ = FuelIntegrator(fuel_model, junction.v_cap_mps * 1.01 + 0.1)
-    saving = {first: _saving(fuel_model, junction, first) for first in (True, False)}
+    shared = _JunctionCosts.of(fuel_model, junction)
 
     def cost(s: np.ndarray, k: int) -> np.ndarray:
-        return _terms(junction, integ, np.asarray(s, dtype=float), k, saving[k == 1]).cost_g
+        return _terms(junction, shared, np.asarray(s, dtype=float), k).cost_g
 
     return cost
 
@@ -362,8 +383,7 @@ def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: 
     import pandas as pd
 
     s = np.atleast_1d(np.asarray(s_s, dtype=float))
-    integ = FuelIntegrator(fuel_model, junction.v_cap_mps * 1.01 + 0.1)
-    t = _terms(junction, integ, s, k, _saving(fuel_model, junction, k == 1))
+    t = _terms(junction, _JunctionCosts.of(fuel_model, junction), s, k)
     return pd.DataFrame(
         {
             "headway_s": s,
