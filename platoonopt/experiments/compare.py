@@ -43,6 +43,7 @@ import pandas as pd
 from platoonopt._compat import make_module_callable
 from platoonopt.errors import ConfigError, SimulationError, check_range
 from platoonopt.experiments import tables
+from platoonopt.experiments.compare_runs import Background, PolicyRuns, slow_first
 from platoonopt.experiments.tables import (
     POLICY_BEST,
     POLICY_MPC,
@@ -229,38 +230,48 @@ def compare(
     fuel = FuelModel.from_sumo(scen.params.cav_emission_class)  # the clairvoyant bound's
     cost = cost_model(scen.params)  # r*: the electric truck's battery energy in electric mode
     from platoonopt.scenario.thresholds import scenario_thresholds
-
-    closed = scenario_thresholds(scen, by_size=True)
-    if variant == CLOSED_LOOP:
-        analytic, per_junction = _closed_loop(closed)
-    else:
-        analytic, per_junction = _analytic(cost, scen.params, variant).as_dict(), {}
-    analytic["by_size"] = closed.size_overrides()
-    r_star = float(analytic["optimal_threshold_s"])
-    grids = _policy_grids(grid, r_star, scen.params, per_junction, closed.size_overrides())
     from platoonopt.sweep.backends import dask_client
 
+    # r* is worked out here while the runs that do not need it go (compare_runs)
+    closed_job = Background(scenario_thresholds, scen, by_size=True)
     with dask_client(dask_address) as client:  # an unreachable scheduler fails before any write
-        run = _PolicyRuns(scenario, seed_list, overrides, workers, client, progress)
-        table, bounds, detections = run.simulate(scen, fuel, grids, out)
-    runs = tables.runs_frame(table, grid, r_star, seed_list)
+        runs = PolicyRuns(scenario, seed_list, overrides, workers, client, progress)
+        sweep_out = Path(out) / "sweep" if out is not None else None
+        with temporary_folder(sweep_out, prefix="platoonopt-compare-") as folder:
+            first = runs.sweep(slow_first(_fixed_grids(grid, scen.params)), folder)
+            _check_failures(first, out)
+            closed = closed_job.result()
+            if variant == CLOSED_LOOP:
+                analytic, per_junction = _closed_loop(closed)
+            else:
+                analytic, per_junction = _analytic(cost, scen.params, variant).as_dict(), {}
+            analytic["by_size"] = closed.size_overrides()
+            r_star = float(analytic["optimal_threshold_s"])
+            later = _rstar_grids(r_star, per_junction, closed.size_overrides())
+            none_rows = first[first["controller"] == "none"].set_index("seed")
+            poisson_variant = "complete" if variant == CLOSED_LOOP else variant
+            bound_job = Background(_bounds, scen, folder, none_rows, fuel, cost, poisson_variant, seed_list)
+            runs.sweep(later, folder)
+            table = runs.sweep(_policy_grids(grid, r_star, scen.params, later), folder, progress=False)
+            _check_failures(table, out)
+            bounds, detections, poisson = bound_job.result()
+            table = table.assign(completed_fuel_g=table["run_id"].map(tables.completed_fuel_g(table, folder)))
+    runs_table = tables.runs_frame(table, grid, r_star, seed_list)
     by = "total_cost_g" if scen.params.value_of_time_g_per_s > 0 else "total_fuel_g"
-    by = tables.ENERGY if tables.ENERGY in runs.columns else by  # electric: battery energy
-    means = runs.groupby("policy", sort=False)[by].mean()
+    by = tables.ENERGY if tables.ENERGY in runs_table.columns else by  # electric: battery energy
+    means = runs_table.groupby("policy", sort=False)[by].mean()
     best = min(grid, key=lambda r: (means[threshold_policy(r)], r))
     bound_g = float(bounds["fuel_bound_g"].mean())
     network_g = float(bounds["network_fuel_bound_g"].mean())
     if by == tables.ENERGY:  # the bounds price HBEFA fuel: they bound nothing in battery energy
         bound_g = network_g = math.nan
-    poisson_variant = "complete" if variant == CLOSED_LOOP else variant
-    poisson = _poisson_optima(cost, scen.params, poisson_variant, detections, len(seed_list))
     inputs = _inputs(scenario, overrides, scen.params, seed_list, grid, variant)
     result = ComparisonResult(
         scenario=scen.name,
         seeds=seed_list,
         threshold_grid_s=grid,
-        runs=runs,
-        summary=tables.summary_frame(runs, best, bound_g, network_g),
+        runs=runs_table,
+        summary=tables.summary_frame(runs_table, best, bound_g, network_g),
         bounds=bounds,
         best_threshold_s=float(best),
         analytic_threshold_s=r_star,
@@ -293,34 +304,41 @@ def _inputs(
     }
 
 
-def _policy_grids(
-    grid: Sequence[float],
-    r_star: float,
-    p: Any,
-    per_junction: Mapping[str, float],
-    by_size: Mapping[str, Sequence[float]],
-) -> list[dict[str, list[Any]]]:
-    """The sweep grids of the policies: ``none``, the threshold rule over the grid and at r*, the
-    size-aware rule at ``by_size`` (``threshold_s_by_size.<J>`` -> r(1), r(2), ...), the MPC and
-    the network MPC.
-
-    ``per_junction`` (``threshold_s.<J>`` -> r) gives r* its own run with those thresholds, labelled
-    by ``r_star`` (their largest); empty when r* is one threshold for every junction.
-    """
-    thresholds = [{"controller": ["threshold"], "threshold_s": [*grid, r_star]}]
-    if per_junction:
-        rstar_run = {"controller": ["threshold"], "threshold_s": [r_star]}
-        rstar_run.update({key: [r] for key, r in per_junction.items()})
-        thresholds = [{"controller": ["threshold"], "threshold_s": list(grid)}, rstar_run]
-    sized: dict[str, list[Any]] = {"controller": ["threshold-size"]}
-    sized.update({key: [",".join(f"{r:.10g}" for r in table)] for key, table in by_size.items()})
+def _fixed_grids(grid: Sequence[float], p: Any) -> list[dict[str, list[Any]]]:
+    """The sweep grids of the policies that do not depend on r*: ``none``, the threshold rule over
+    the grid, the MPC and the network MPC."""
     return [
         {"controller": ["none"]},
-        *thresholds,
-        sized,
+        {"controller": ["threshold"], "threshold_s": list(grid)},
         {"controller": ["mpc"], "controller.v_min_mps": [p.v_min_mps]},
         {"controller": ["mpc-network"], "controller.v_min_mps": [p.v_min_mps]},
     ]
+
+
+def _rstar_grids(
+    r_star: float, per_junction: Mapping[str, float], by_size: Mapping[str, Sequence[float]]
+) -> list[dict[str, list[Any]]]:
+    """The sweep grids of the policies at the analytic thresholds: the threshold rule at r*, and
+    the size-aware rule at ``by_size`` (``threshold_s_by_size.<J>`` -> r(1), r(2), ...).
+
+    ``per_junction`` (``threshold_s.<J>`` -> r) gives r* its own run with those thresholds, labelled
+    by ``r_star`` (their largest); empty when r* is one threshold for every junction (then its
+    runs are shared with the grid's when r* is a grid point).
+    """
+    rstar_run: dict[str, list[Any]] = {"controller": ["threshold"], "threshold_s": [r_star]}
+    rstar_run.update({key: [r] for key, r in per_junction.items()})
+    sized: dict[str, list[Any]] = {"controller": ["threshold-size"]}
+    sized.update({key: [",".join(f"{r:.10g}" for r in table)] for key, table in by_size.items()})
+    return [rstar_run, sized]
+
+
+def _policy_grids(
+    grid: Sequence[float], r_star: float, p: Any, rstar_grids: Sequence[dict[str, list[Any]]]
+) -> list[dict[str, list[Any]]]:
+    """Every policy's sweep grid, in the order of the comparison's tables: ``none``, the threshold
+    rule over the grid and at r*, the size-aware rule, the MPC and the network MPC."""
+    fixed = _fixed_grids(grid, p)
+    return [*fixed[:2], *rstar_grids, *fixed[2:]]
 
 
 def _closed_loop(result: Any) -> tuple[dict[str, Any], dict[str, float]]:
@@ -342,41 +360,19 @@ def _closed_loop(result: Any) -> tuple[dict[str, Any], dict[str, float]]:
     return record, {} if same else result.overrides()
 
 
-@dataclass(frozen=True)
-class _PolicyRuns:
-    """How a comparison's simulations run: scenario, seeds, fixed parameters, where and how shown."""
-
-    scenario: str | os.PathLike[str]
-    seeds: tuple[int, ...]
-    overrides: Mapping[str, Any]
-    workers: int | None
-    dask_address: Any
-    progress: bool
-
-    def simulate(
-        self, scen: Any, fuel: Any, grids: list[dict[str, list[Any]]], out: str | os.PathLike[str] | None
-    ) -> tuple[pd.DataFrame, pd.DataFrame, Mapping[str, int]]:
-        """Run every policy and seed (kept in ``out/sweep`` when ``out`` is given); returns the sweep
-        table with completed-trip fuel, the clairvoyant bounds and the detections per junction."""
-        from platoonopt.sweep.run import sweep
-
-        sweep_out = Path(out) / "sweep" if out is not None else None
-        with temporary_folder(sweep_out, prefix="platoonopt-compare-") as folder:
-            table = sweep(
-                self.scenario,
-                grids,
-                seeds=self.seeds,
-                overrides=self.overrides,
-                workers=self.workers,
-                dask=self.dask_address,
-                out=folder,
-                progress=self.progress,
-            )
-            _check_failures(table, out)
-            none_rows = table[table["controller"] == "none"].set_index("seed")
-            bounds, detections = tables.bound_frame(scen, folder, none_rows, fuel, self.seeds)
-            table = table.assign(completed_fuel_g=table["run_id"].map(tables.completed_fuel_g(table, folder)))
-        return table, bounds, detections
+def _bounds(
+    scen: Any,
+    folder: Path,
+    none_rows: pd.DataFrame,
+    fuel: Any,
+    cost: Any,
+    poisson_variant: str,
+    seeds: tuple[int, ...],
+) -> tuple[pd.DataFrame, Mapping[str, int], dict[str, dict[str, Any]]]:
+    """The clairvoyant and network bounds of the saved ``none`` runs, the detections per junction
+    and the Poisson optima at the measured arrival rates."""
+    bounds, detections = tables.bound_frame(scen, folder, none_rows, fuel, seeds)
+    return bounds, detections, _poisson_optima(cost, scen.params, poisson_variant, detections, len(seeds))
 
 
 def _poisson_optima(

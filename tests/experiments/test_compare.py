@@ -70,28 +70,29 @@ def test_tables_have_one_row_per_policy_and_seed(result) -> None:
 
 
 def test_closed_loop_r_star_runs_per_junction_thresholds_only_when_they_differ() -> None:
-    from platoonopt.experiments.compare import _policy_grids
+    from platoonopt.experiments.compare import _fixed_grids, _policy_grids, _rstar_grids
     from platoonopt.params import RunParams
+    from platoonopt.sweep.plan import plan_sweep
 
     p = RunParams()
     sized = {"threshold_s_by_size.J1": [30.0, 20.5], "threshold_s_by_size.J2": [12.0]}
-    shared = _policy_grids((0.0, 10.0), 30.0, p, {}, sized)
-    assert shared[1] == {"controller": ["threshold"], "threshold_s": [0.0, 10.0, 30.0]}
-    assert shared[2] == {
+    shared = _rstar_grids(30.0, {}, sized)
+    assert shared[0] == {"controller": ["threshold"], "threshold_s": [30.0]}
+    assert shared[1] == {
         "controller": ["threshold-size"],
         "threshold_s_by_size.J1": ["30,20.5"],
         "threshold_s_by_size.J2": ["12"],
     }
-    own = _policy_grids((0.0, 10.0), 30.0, p, {"threshold_s.J1": 30.0, "threshold_s.J2": 12.0}, sized)
-    assert own[1] == {"controller": ["threshold"], "threshold_s": [0.0, 10.0]}
-    assert own[2] == {
+    own = _rstar_grids(30.0, {"threshold_s.J1": 30.0, "threshold_s.J2": 12.0}, sized)
+    assert own[0] == {
         "controller": ["threshold"],
         "threshold_s": [30.0],
         "threshold_s.J1": [30.0],
         "threshold_s.J2": [12.0],
     }
-    controllers = [g["controller"] for g in own]
-    assert controllers == [
+    grids = _policy_grids((0.0, 10.0), 30.0, p, own)
+    assert grids[1] == {"controller": ["threshold"], "threshold_s": [0.0, 10.0]}
+    assert [g["controller"] for g in grids] == [
         ["none"],
         ["threshold"],
         ["threshold"],
@@ -99,6 +100,23 @@ def test_closed_loop_r_star_runs_per_junction_thresholds_only_when_they_differ()
         ["mpc"],
         ["mpc-network"],
     ]
+    # the runs made before r* is known and those made at it are every policy's runs, once each
+    # (an r* on the grid shares the grid's runs)
+    one = _rstar_grids(30.0, {}, {"threshold_s_by_size.J1": [30.0, 20.5]})  # single-junction: J1
+    on_grid = _policy_grids((0.0, 30.0), 30.0, p, one)
+    every = {s.run_id for s in plan_sweep("single-junction", on_grid, seeds=2)}
+    before = {s.run_id for s in plan_sweep("single-junction", _fixed_grids((0.0, 30.0), p), seeds=2)}
+    after = {s.run_id for s in plan_sweep("single-junction", one, seeds=2)}
+    assert before | after == every and len(every) == 2 * 6
+
+
+def test_slow_controllers_are_queued_first() -> None:
+    from platoonopt.experiments.compare import _fixed_grids
+    from platoonopt.experiments.compare_runs import slow_first
+    from platoonopt.params import RunParams
+
+    order = [g["controller"][0] for g in slow_first(_fixed_grids((0.0,), RunParams()))]
+    assert order == ["mpc-network", "mpc", "none", "threshold"]
 
 
 def test_none_saves_nothing_and_threshold_zero_is_no_coordination(result) -> None:
