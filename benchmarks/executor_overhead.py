@@ -24,7 +24,10 @@ against ``sumo -c`` on the files ``platoonopt build`` writes for the same scenar
 seed. Each round runs, per controller (``--controllers``, default none, threshold, mpc), one
 ``sumo -c`` and one ``platoonopt run`` back to back; the ratio of each pair is taken and the median
 over ``--repeat`` rounds (at least 3) is reported, as a Markdown table with the median wall times and
-the command's start-up (its wall time outside the simulated run: imports, build, output). Ratios of
+the command's start-up (its wall time outside the simulated run: imports, build, output). Each
+round also runs the libsumo floor: a process that steps the same files to the end in one libsumo
+call (no Python per step), the least an in-process executor can cost; the table gives each
+command's ratio to it beside the ratio to ``sumo -c``. Ratios of
 neighbouring processes hold up on a busy machine far better than absolute times, but remain noisy
 there. The default case is short (i210, 900 s, background 0.3); ``--case i210-3600`` is the long one.
 
@@ -116,6 +119,27 @@ print(json.dumps({"wall_s": wall, "cpu_s": cpu, "controller_s": s["controller_wa
 """
 
 
+_LIBSUMO_FLOOR = r"""
+import sys, time
+import libsumo
+from platoonopt.sumo.binaries import sumo_binary, sumo_home
+sumo_home()
+libsumo.start([str(sumo_binary("sumo")), "-c", sys.argv[1], "--seed", sys.argv[2], "--no-step-log", "true",
+               "--no-warnings", "true", "--duration-log.disable", "true"])
+libsumo.simulation.step(libsumo.simulation.getEndTime())
+libsumo.close()
+"""
+
+
+def _run_libsumo_floor(cfg: Path, seed: int) -> dict:
+    """Wall time of one process that runs the built files in libsumo to the end in one call:
+    the interpreter, the libsumo import and SUMO in-process, with no Python work per step."""
+    t0 = time.perf_counter()
+    cmd = [sys.executable, "-c", _LIBSUMO_FLOOR, str(cfg), str(seed)]
+    subprocess.run(cmd, check=True, capture_output=True)
+    return {"wall_s": time.perf_counter() - t0}
+
+
 def _run_json(cmd: list[str]) -> dict:
     out = subprocess.run(cmd, check=True, capture_output=True, text=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -166,37 +190,56 @@ def _build_command(case: tuple, folder: Path) -> Path:
 
 
 def whole_process(case_name: str, controllers: list[str], repeat: int) -> str:
-    """Interleaved ``sumo -c`` / ``platoonopt run`` pairs; a Markdown table of median ratios."""
+    """Interleaved ``sumo -c`` / ``platoonopt run`` pairs; a Markdown table of median ratios.
+
+    Each pair's ``sumo -c`` is also followed by the libsumo floor (:func:`_run_libsumo_floor`): the
+    same files stepped to the end by libsumo in one call, which is what in-process SUMO costs
+    before any Python runs per step. Its ratio to ``sumo -c`` is the least any libsumo executor
+    can reach; ``run / libsumo`` is the executor's own share beyond it.
+    """
     import statistics
 
     case = CASES[case_name]
-    rows: dict[str, list[tuple[float, dict]]] = {c: [] for c in controllers}
+    rows: dict[str, list[tuple[float, float, dict]]] = {c: [] for c in controllers}
+    floor: list[tuple[float, float]] = []
     sumo_s: list[float] = []
     with tempfile.TemporaryDirectory(prefix="platoonopt-bench-") as tmp:
         cfg = _build_command(case, Path(tmp) / "build")
         for _ in range(repeat):
             for controller in controllers:
                 ref = _run_sumo(cfg, case[3], [])
+                lib = _run_libsumo_floor(cfg, case[3])
                 cmd = _run_command(case, controller)
                 sumo_s.append(ref["wall_s"])
-                rows[controller].append((cmd["wall_s"] / ref["wall_s"], cmd))
-                print(f"{controller}: {cmd['wall_s']:.2f} s / sumo -c {ref['wall_s']:.2f} s", file=sys.stderr)
+                floor.append((lib["wall_s"], lib["wall_s"] / ref["wall_s"]))
+                rows[controller].append((cmd["wall_s"] / ref["wall_s"], cmd["wall_s"] / lib["wall_s"], cmd))
+                print(
+                    f"{controller}: {cmd['wall_s']:.2f} s / sumo -c {ref['wall_s']:.2f} s"
+                    f" / libsumo floor {lib['wall_s']:.2f} s",
+                    file=sys.stderr,
+                )
     scenario, duration_s, background, seed, threshold_s = case
     lines = [
         f"{scenario}, duration_s={duration_s:g}, background_ratio={background:g}, seed {seed}, "
-        f"threshold {threshold_s:g} s; median of {repeat} interleaved pairs; "
+        f"threshold {threshold_s:g} s; median of {repeat} interleaved rounds; "
         f"sumo -c median {statistics.median(sumo_s):.2f} s",
         "",
-        "| controller | platoonopt run s | start-up s | run / sumo -c | goal |",
-        "|---|---:|---:|---:|---:|",
+        "| process | wall s | start-up s | / sumo -c | / libsumo floor | goal (/ sumo -c) |",
+        "|---|---:|---:|---:|---:|---:|",
+        f"| libsumo floor (one step call, no Python per step) | {statistics.median(w for w, _ in floor):.2f} "
+        f"| | {statistics.median(r for _, r in floor):.3f} | 1 | |",
     ]
     for controller, pairs in rows.items():
-        ratio = statistics.median(r for r, _ in pairs)
-        wall = statistics.median(d["wall_s"] for _, d in pairs)
-        startup = statistics.median(d["startup_s"] for _, d in pairs)
+        ratio = statistics.median(r for r, _, _ in pairs)
+        over_floor = statistics.median(r for _, r, _ in pairs)
+        wall = statistics.median(d["wall_s"] for _, _, d in pairs)
+        startup = statistics.median(d["startup_s"] for _, _, d in pairs)
         goal = PROCESS_GOALS.get(controller)
         mark = "" if goal is None else f"{goal:g} ({'met' if ratio <= goal else 'not met'})"
-        lines.append(f"| {controller} | {wall:.2f} | {startup:.2f} | {ratio:.3f} | {mark} |")
+        lines.append(
+            f"| platoonopt run, {controller} | {wall:.2f} | {startup:.2f} | {ratio:.3f} "
+            f"| {over_floor:.3f} | {mark} |"
+        )
     return "\n".join(lines)
 
 
