@@ -30,10 +30,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from platoonopt.errors import ConfigError, SimulationError
+from platoonopt.experiments.validate_tables import metric_by_seed
 from platoonopt.experiments.verdicts import Interval, t_interval
 from platoonopt.files import atomic_write_text, jsonable, temporary_folder
 from platoonopt.params import DEFAULT_DRAIN_S
@@ -407,32 +407,6 @@ def summarise(
         lost_share=share,
         fuel_by_threshold_g={r: float(means[r]) for r in grid_cols},
     )
-
-
-def metric_by_seed(
-    table: pd.DataFrame, metric: str, grid_s: Sequence[float], r_by_junction: Mapping[str, float]
-) -> pd.DataFrame:
-    """Seeds × policies (``none``, each grid r, ``r*``) of ``metric``."""
-    keys = [f"threshold_s.{j}" for j in r_by_junction]
-    thr = table[table["controller"] == "threshold"]
-    if all(k in thr.columns for k in keys):
-        per_junction = thr[keys].notna().all(axis=1)
-    else:  # a sweep whose r* run sets no per-junction key (cannot happen with scenario thresholds)
-        per_junction = pd.Series(False, index=thr.index)
-    columns: dict[Any, pd.Series] = {"none": _by_seed(table[table["controller"] == "none"], metric)}
-    grid_rows = thr[~per_junction]
-    at = grid_rows["threshold_s"].astype(float).to_numpy()
-    for r in grid_s:
-        columns[float(r)] = _by_seed(grid_rows[np.isclose(at, float(r), rtol=0, atol=1e-12)], metric)
-    columns["r*"] = _by_seed(thr[per_junction], metric)
-    frame = pd.DataFrame(columns)
-    if frame.isna().any().any():
-        raise SimulationError(f"incomplete runs: {frame.columns[frame.isna().any()].tolist()} miss a seed")
-    return frame
-
-
-def _by_seed(rows: pd.DataFrame, metric: str) -> pd.Series:
-    return rows.drop_duplicates("seed").set_index("seed")[metric].astype(float)
 
 
 def _contains_zero(iv: Interval) -> bool:

@@ -123,6 +123,7 @@ def report(out: str | os.PathLike[str]) -> ValidationResult:
 
     from platoonopt.errors import ConfigError
     from platoonopt.experiments.validate import CASES, ValidationResult, summarise
+    from platoonopt.experiments.validate_tables import saved_r_star
 
     folder = Path(out)
     saved = folder / "validation.json"
@@ -133,10 +134,7 @@ def report(out: str | os.PathLike[str]) -> ValidationResult:
     results = []
     for name in before["inputs"]["cases"]:
         table = pd.read_parquet(folder / "cases" / name / "results.parquet")
-        keys = [k for k in table.columns if k.startswith("threshold_s.")]
-        per_junction = table[keys].notna().all(axis=1) & (table["controller"] == "threshold")
-        r_by_junction = {k.split(".", 1)[1]: float(table.loc[per_junction, k].iloc[0]) for k in keys}
-        results.append(summarise(by_name[name], table, before["grid_s"], r_by_junction))
+        results.append(summarise(by_name[name], table, before["grid_s"], saved_r_star(table)))
     inputs = dict(before["inputs"])
     inputs["runs_code_fingerprint"] = _runs_fingerprint(folder / "cases" / inputs["cases"][0] / "runs")
     result = ValidationResult(

@@ -119,3 +119,14 @@ def test_a_short_real_validation_is_resumable(tmp_path):
     saved = json.loads((tmp_path / "validation.json").read_text())
     assert saved["cases"][0]["name"] == "single-junction-d2-500"
     assert "| single-junction-d2-500 |" in (tmp_path / "validation.md").read_text()
+
+
+def test_the_r_star_runs_are_read_back_from_a_saved_table() -> None:
+    from platoonopt.experiments.validate_tables import rstar_rows, saved_r_star
+
+    rows = [policy_row(policy, seed, 42.5) for seed in (0, 1) for policy in ("none", 0.0, 40.0, "r*")]
+    table = pd.DataFrame(rows)
+    assert rstar_rows(table).tolist() == [False, False, False, True] * 2
+    assert saved_r_star(table) == {"J1": 42.5}
+    # a table without per-junction keys has no r* run
+    assert not rstar_rows(table.drop(columns=["threshold_s.J1"])).any()
