@@ -39,6 +39,15 @@ def test_public_import_path(module: str, name: str) -> None:
     assert getattr(importlib.import_module(module), name) is not None
 
 
+@pytest.mark.parametrize(
+    "package", ["platoonopt", "platoonopt.analysis", "platoonopt.scenario", "platoonopt.sweep"]
+)
+def test_every_name_a_package_exports_resolves(package: str) -> None:
+    module = importlib.import_module(package)
+    missing = [name for name in module.__all__ if getattr(module, name, None) is None]
+    assert module.__all__ and not missing
+
+
 def test_sweep_and_compare_are_callable_as_package_attributes() -> None:
     import platoonopt.compare
 

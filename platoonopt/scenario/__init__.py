@@ -19,9 +19,6 @@ _EXPORTS = {
             "DemandSpec",
             "FlowSpec",
             "MAX_FLOW_VPH",
-            "MAX_LANES",
-            "MAX_LENGTH_M",
-            "MAX_SPEED_LIMIT_MPS",
             "NetFile",
             "Scenario",
             "build_scenario",
@@ -30,6 +27,7 @@ _EXPORTS = {
         ),
         "platoonopt.scenario.spec",
     ),
+    **dict.fromkeys(("MAX_LANES", "MAX_LENGTH_M", "MAX_SPEED_LIMIT_MPS"), "platoonopt.scenario.toml_table"),
     **dict.fromkeys(("BuiltScenario", "JunctionLayout", "ZoneSegment"), "platoonopt.scenario.built"),
     "scenarios_dir": "platoonopt.resources",
 }
