@@ -58,6 +58,7 @@ from platoonopt.controllers.closing import close_step
 from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits
 from platoonopt.controllers.mpc_links import CommandLedger
 from platoonopt.controllers.mpc_members import MemberCommander
+from platoonopt.controllers.mpc_watch import ZoneWatch
 from platoonopt.controllers.mpc_window import window_vehicles
 from platoonopt.controllers.mpc_zone import (
     Anchor,
@@ -206,6 +207,7 @@ class MpcController:
         self._routes: dict[str, tuple[str, ...]] = {}
         self._detected: dict[str, float] = {}  # vehicle -> detection time (its FIFO rank)
         self._passed: dict[str, Passed] = {}
+        self._watch = ZoneWatch()
         join_gap_m = self.join_gap_m
         electric = getattr(fuel, "cost_unit", "g") == "Wh"
         if join_gap_m is None and electric:
@@ -285,10 +287,7 @@ class MpcController:
             self._links.forget(vid)
             self._members.chasing.discard(vid)
             self._qp.forget(vid)
-        zones: dict[str, list[VehicleState]] = {}
-        for s in observation.vehicles.values():
-            if s.junction_id is not None and s.dist_to_junction_m is not None:
-                zones.setdefault(s.junction_id, []).append(s)
+        zones = self._watch.zones(observation)
         for info in ctx.junctions:
             zone = sorted(zones.get(info.junction_id, ()), key=lambda s: s.vehicle_id)
             if zone:
