@@ -119,11 +119,13 @@ class ArrivalTabulator:
         pos = at[:, None]
         take = np.where(j < pos, j, np.where(j == pos, m, j - 1))
         extra = take == m
+        row_start = (m + 1) * np.arange(n)[:, None]
+        flat_take = take + row_start  # take's entries as indices into a row-major (n, m + 1) array
 
         def row_values(grid_values: np.ndarray, own: np.ndarray) -> np.ndarray:
             values = np.empty((n, m + 1))
             values[:, :m], values[:, m] = grid_values, own
-            return np.take_along_axis(values, take, axis=1)
+            return values.ravel()[flat_take]
 
         speeds = row_values(self._speeds, vs_c)
         ve, col = lim.v_end_mps, vs[:, None]
@@ -152,10 +154,10 @@ class ArrivalTabulator:
         t2 = np.maximum(s2, 0.0) / speeds
         duration = t1 + t2 + t3
         fuel = f1 + f3 + t2 * cruise / 1000.0
-        order = np.argsort(np.where(ok, duration, np.inf), axis=1, kind="stable")
-        d_sorted = np.take_along_axis(duration, order, axis=1)
-        f_sorted = np.take_along_axis(fuel, order, axis=1)
-        v_sorted = np.take_along_axis(speeds, order, axis=1)
+        order = np.argsort(np.where(ok, duration, np.inf), axis=1, kind="stable") + row_start
+        d_sorted = duration.ravel()[order]
+        f_sorted = fuel.ravel()[order]
+        v_sorted = speeds.ravel()[order]
         # ve is on the grid: each row's baseline is that grid column (moved by vs_c if inserted before it)
         base = self._base + (at <= self._base)
         out: list[ArrivalTable | None] = [

@@ -195,11 +195,19 @@ def envelope(*tables: ArrivalTable) -> ArrivalTable:
     hard ones (wider reach, fuel cut): fuel at each duration of the union grid is the least over the
     tables whose window holds it. The baseline is the first table's.
     """
-    durations = np.unique(np.concatenate([t.duration_s for t in tables]))
-    fuel = np.full(durations.shape, np.inf)
-    speed = np.zeros(durations.shape)
+    merged = np.sort(np.concatenate([t.duration_s for t in tables]))
+    distinct = np.empty(merged.shape, dtype=bool)  # np.unique's mask, without its bookkeeping
+    distinct[:1] = True
+    np.not_equal(merged[1:], merged[:-1], out=distinct[1:])
+    durations = merged[distinct]
+    fuel = speed = None
     for t in tables:
         f = t.delta_fuel_g(durations) + t.baseline_fuel_g
+        if fuel is None:  # nothing to beat yet: the first table wherever it is finite
+            better = np.isfinite(f)
+            fuel = f
+            speed = np.where(better, np.interp(durations, t.duration_s, t.cruise_speed_mps), 0.0)
+            continue
         better = f < fuel
         fuel = np.where(better, f, fuel)
         speed = np.where(better, np.interp(durations, t.duration_s, t.cruise_speed_mps), speed)
