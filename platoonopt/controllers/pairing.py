@@ -30,10 +30,11 @@ of its arrival shift and the same route (exchange argument: swapping two crossin
 not raise a cost that is a function of the shift only, and ΔF2 is symmetric). With a fixed passage
 order, a platoon is a set of vehicles passing consecutively (another vehicle between two members
 would sit inside the platoon), so platoons are contiguous blocks of that order. The dynamic
-programme below enumerates every partition into contiguous blocks and every meeting time on a time
-grid of step ``grid_step_s`` (``gap_s`` a multiple of it), with the FIFO coupling "a block's leader
-passes no earlier than the previous block's last member" carried in the state (last passage time),
-so it returns the exact optimum over that grid: O(n · max_platoon_size · grid) time. Where routes
+programme (:func:`~platoonopt.controllers.pairing_dp.solve_grid`) enumerates every partition into
+contiguous blocks and every meeting time on a time grid of step ``grid_step_s`` (``gap_s`` a
+multiple of it), with the FIFO coupling "a block's leader passes no earlier than the previous
+block's last member" carried in the state (last passage time), so it returns the exact optimum over
+that grid: O(n · max_platoon_size · grid) time. Where routes
 or start states differ, a cross-branch swap can in principle pay; FIFO is then a stated restriction.
 """
 
@@ -46,6 +47,7 @@ import numpy as np
 
 from platoonopt.controllers.downstream import late_member_cost_g, platoon_saving_g, shared_after_junction_m
 from platoonopt.controllers.maneuver import ArrivalTable
+from platoonopt.controllers.pairing_dp import InfeasiblePairing, solve_grid
 from platoonopt.controllers.pairing_settings import PairingSettings
 
 __all__ = [
@@ -59,10 +61,6 @@ __all__ = [
     "solve_grid",
     "solve_pairing",
 ]
-
-
-class InfeasiblePairing(RuntimeError):
-    """No assignment satisfies every vehicle's window and the FIFO order."""
 
 
 @dataclass(frozen=True)
@@ -236,107 +234,6 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         first_follow,
         weight if (weight > 1).any() else None,
     )
-
-
-def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int, int]]:
-    """Exact DP over contiguous blocks; returns blocks as (first index, size, leader grid index).
-
-    ``best[j][t]``: least cost of placing vehicles 0..j-1 with vehicle j-1 passing at grid time t.
-    A block j..j+m-1 with leader at t puts member k at t + k·gap_steps; it may follow a placement
-    of 0..j-1 whose last passage is at or before t (prefix minimum of ``best[j]``). A vehicle with a
-    tail (``weight`` > 1) takes that many places in its platoon and in the train: the next member
-    passes ``weight``·gap_steps after it, the next block's leader no earlier than its tail.
-
-    The blocks are grown one vehicle at a time: when vehicle i is placed, each open block (led by
-    an earlier vehicle, i its last member) holds two rows by i's passage time, the prefix cost
-    before its leader and the block's cost so far, so every block ending at i is priced by a few
-    whole-array operations. A block that is infinite everywhere stays so as it grows, and is
-    dropped. Ties go to the block with the earliest leader, as in a scan over leaders in order.
-    """
-    n, g = grid.single.shape
-    gs = grid.gap_steps
-    w = grid.weights()
-    best = np.full((n + 1, g), np.inf)
-    size_at = np.zeros((n + 1, g), dtype=int)
-    lead_at = np.zeros((n + 1, g), dtype=int)
-    prefix_arg = np.zeros((n + 1, g), dtype=int)
-    cols = np.arange(g)
-    # open blocks, earliest leader first: prefix cost, block cost, members after the leader, places
-    # taken, size cap, grid steps from the leader to the last member
-    avail_k = np.empty((0, g))
-    block_k = np.empty((0, g))
-    ks = np.empty(0, dtype=int)
-    used = np.empty(0, dtype=int)
-    room = np.empty(0, dtype=int)
-    offs = np.empty(0, dtype=int)
-    for i in range(n):
-        step = int(w[i - 1]) * gs if i > 0 else gs  # i passes this long after the last member's passage
-        if i == 0:
-            avail = np.zeros(g)
-        else:
-            tail_steps = (int(w[i - 1]) - 1) * gs  # a new block starts after i - 1's tail
-            last = _shifted(best[i][None, :], tail_steps)[0]
-            avail = np.minimum.accumulate(last)
-            idx = np.where(last == avail, cols, 0)
-            prefix_arg[i] = np.maximum.accumulate(idx) - tail_steps
-        # every open block grows by vehicle i, behind its previous last member and that one's tail
-        grow = used + w[i] <= room
-        avail_k, block_k, ks, room = avail_k[grow], block_k[grow], ks[grow] + 1, room[grow]
-        used, offs = used[grow] + w[i], offs[grow] + step
-        block_cost = avail_k
-        if len(ks):
-            avail_k = _shifted(avail_k, step)
-            follow = np.full(len(ks), grid.follow[i])
-            if grid.first_follow is not None:  # a platoon's first follower also earns its leader's saving
-                follow[(ks == 1) & (room == max_platoon_size)] = grid.first_follow[i]
-            block_k = _shifted(block_k, step) + grid.member[i] + follow[:, None]
-            block_cost = avail_k + block_k
-            live = np.isfinite(block_cost).any(axis=1)
-            if not live.all():
-                avail_k, block_k, ks, room = avail_k[live], block_k[live], ks[live], room[live]
-                used, offs = used[live], offs[live]
-                block_cost = block_cost[live]
-        # candidates for best[i + 1]: the blocks ending at i (earliest leader first), then i alone
-        alone = grid.ahead[i] + w[i] <= max_platoon_size
-        single = avail + grid.single[i] if alone else np.full(g, np.inf)
-        if len(ks):
-            cand = np.concatenate([block_cost, single[None, :]])
-            pick = np.argmin(cand, axis=0)
-            value = cand[pick, cols]
-            k, off = np.append(ks, 0)[pick], np.append(offs, 0)[pick]
-        else:
-            value, k, off = single, np.zeros(g, dtype=int), np.zeros(g, dtype=int)
-        found = np.isfinite(value)
-        best[i + 1] = value
-        size_at[i + 1] = np.where(found, k + 1, 0)
-        lead_at[i + 1] = np.where(found, cols - off, 0)
-        # i opens a block of its own (led by i), if it may have followers
-        cap = max_platoon_size - int(grid.ahead[i])
-        if cap >= w[i] + 1:
-            avail_k = np.concatenate([avail_k, avail[None, :]])
-            block_k = np.concatenate([block_k, grid.lead[i][None, :]])
-            ks, room = np.append(ks, 0), np.append(room, cap)
-            used, offs = np.append(used, w[i]), np.append(offs, 0)
-    if not np.isfinite(best[n]).any():
-        raise InfeasiblePairing(f"no FIFO-feasible plan for {n} vehicles")
-    blocks: list[tuple[int, int, int]] = []
-    j, t = n, int(np.argmin(best[n]))
-    while j > 0:
-        m, lead_t = int(size_at[j, t]), int(lead_at[j, t])
-        blocks.append((j - m, m, lead_t))
-        j -= m
-        if j > 0:
-            t = int(prefix_arg[j, lead_t])
-    return blocks[::-1]
-
-
-def _shifted(rows: np.ndarray, steps: int) -> np.ndarray:
-    """``rows`` moved ``steps`` grid steps later (+inf where nothing moves in)."""
-    if steps == 0:
-        return rows
-    out = np.full(rows.shape, np.inf)
-    out[:, steps:] = rows[:, :-steps]
-    return out
 
 
 def solve_pairing(
