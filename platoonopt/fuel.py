@@ -194,13 +194,8 @@ class FuelModel:
         if vclass not in VCLASS_DEFAULTS:
             raise ConfigError("vehicle_class", f"{vclass!r} is not one of {', '.join(VCLASS_DEFAULTS)}")
         mass, width, height = VCLASS_DEFAULTS[vclass]
-        return replace(
-            model,
-            mass_kg=mass if mass_kg is None else mass_kg,
-            front_surface_area_m2=width * height * math.pi / 4.0
-            if front_surface_area_m2 is None
-            else front_surface_area_m2,
-        )
+        area = width * height * math.pi / 4.0 if front_surface_area_m2 is None else front_surface_area_m2
+        return replace(model, mass_kg=mass if mass_kg is None else mass_kg, front_surface_area_m2=area)
 
     @property
     def coefficients_g_h(self) -> tuple[float, float, float, float, float, float]:
@@ -215,8 +210,9 @@ class FuelModel:
         This is the paper's eq. ``Eq.fuel_rate``; the paper calls its unit mL/s, but SUMO's
         coefficients are g/h, so the polynomial is g/h and /3.6 gives mg/s.
         """
-        v = checked_speeds_mps(v_mps)
-        a = finite_values("a_mps2", a_mps2)
+        return self._raw(checked_speeds_mps(v_mps), finite_values("a_mps2", a_mps2))
+
+    def _raw(self, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         return (
             self.c0
             + self.c1 * v * a
@@ -240,7 +236,9 @@ class FuelModel:
         vehicle and v = 0.5..35 m/s: SUMO's threshold lies within 1e-6 m/s² of this one everywhere
         (the resolution of the measurement); see ``models/README.md``. Slope defaults to 0 (flat road).
         """
-        v = checked_speeds_mps(v_mps)
+        return self._coasting_decel(checked_speeds_mps(v_mps), slope_deg)
+
+    def _coasting_decel(self, v: np.ndarray, slope_deg: float = 0.0) -> np.ndarray:
         incl = -9.05337017 * self.front_surface_area_m2 / self.mass_kg - 0.00017774
         grad = GRAVITY_MPS2 * math.sin(math.radians(slope_deg))
         offset = 1.066e-5 * self.mass_kg - 0.38347107 - 20.0 * incl - grad
@@ -254,11 +252,13 @@ class FuelModel:
         ``max(polynomial/3.6, 0)``, and 0 where ``v > 0.5`` and ``a < coasting_decel_mps2(v)``.
         Evaluate at the speed after a step and that step's acceleration (what SUMO does).
         """
-        v = checked_speeds_mps(v_mps)
-        a = finite_values("a_mps2", a_mps2)
-        rate = np.maximum(self.rate_mg_s_raw(v, a), 0.0)
+        return self._rate(checked_speeds_mps(v_mps), finite_values("a_mps2", a_mps2))
+
+    def _rate(self, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """:meth:`rate_mg_s` of validated float arrays."""
+        rate = np.maximum(self._raw(v, a), 0.0)
         if self.coasting_cut:
-            coasting = (v > ZERO_SPEED_ACCURACY_MPS) & (a < self.coasting_decel_mps2(v))
+            coasting = (v > ZERO_SPEED_ACCURACY_MPS) & (a < self._coasting_decel(v))
             rate = np.where(coasting, 0.0, rate)[()]
         return rate
 
@@ -328,7 +328,7 @@ def finite_values(field: str, values: ArrayLike) -> np.ndarray:
         arr = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
         raise ConfigError(field, "expected numbers") from None
-    if not np.all(np.isfinite(arr)):
+    if not np.isfinite(arr).all():
         raise ConfigError(field, "values must be finite")
     return arr
 
@@ -336,7 +336,7 @@ def finite_values(field: str, values: ArrayLike) -> np.ndarray:
 def checked_speeds_mps(values: ArrayLike) -> np.ndarray:
     """Speeds (m/s) as a float array, finite and non-negative; else :class:`ConfigError`."""
     arr = finite_values("v_mps", values)
-    if np.any(arr < 0.0):
+    if (arr < 0.0).any():
         raise ConfigError("v_mps", "speeds must lie in [0, inf) m/s")
     return arr
 

@@ -21,6 +21,10 @@ from platoonopt.errors import ConfigError, check_range
 if TYPE_CHECKING:
     from platoonopt.consumption import CostModel
 
+#: Values at single speeds an integrator keeps (a search uses a handful; a long series of distinct
+#: speeds empties the memo rather than growing it).
+_MEMO_SIZE = 1024
+
 
 class FuelIntegrator:
     """Exact fuel (g) of constant-acceleration phases under SUMO's rate, with clamp and coasting cut.
@@ -39,11 +43,24 @@ class FuelIntegrator:
     def __init__(self, fuel_model: CostModel, v_max_mps: float) -> None:
         self.fuel_model = fuel_model
         self.v_max_mps = check_range("v_max_mps", v_max_mps, 0.0, None, lo_open=True)
-        self._tables: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._tables: dict[float, tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]] = {}
+        # Values at one speed recur in every call of a threshold search (V0 at each end of a round
+        # trip, the chase at V̂f): they are computed once, on the path any other speed takes.
+        self._at_speed: dict[tuple[str, float, float], np.ndarray] = {}
+        self._chases: dict[tuple[float, ...], float] = {}
 
     def cruise_g(self, v_mps: ArrayLike, duration_s: ArrayLike) -> np.ndarray:
         """Fuel (g) of holding ``v_mps`` for ``duration_s``."""
-        return self.fuel_model.cost_rate_milli_s(v_mps, 0.0) * np.asarray(duration_s, dtype=float) / 1000.0
+        return self._cruise_rate(v_mps) * np.asarray(duration_s, dtype=float) / 1000.0
+
+    def _cruise_rate(self, v_mps: ArrayLike) -> np.ndarray:
+        if not isinstance(v_mps, float):
+            return self.fuel_model.cost_rate_milli_s(v_mps, 0.0)
+        key = ("rate", v_mps, 0.0)
+        if key not in self._at_speed:
+            self._remember()
+            self._at_speed[key] = self.fuel_model.cost_rate_milli_s(v_mps, 0.0)
+        return self._at_speed[key]
 
     def phase_g(self, v_from_mps: ArrayLike, v_to_mps: ArrayLike, accel_mps2: float) -> np.ndarray:
         """Fuel (g) of changing speed from ``v_from_mps`` to ``v_to_mps`` at constant ``accel_mps2``."""
@@ -64,20 +81,50 @@ class FuelIntegrator:
 
     def antiderivative(self, v_mps: ArrayLike, accel_mps2: float) -> np.ndarray:
         """∫_0^v rate_mg_s(u, a) du (mg·m/s²) at fixed acceleration a, for speeds in ``[0, v_max_mps]``."""
-        v = np.asarray(v_mps, dtype=float)
-        if np.any(v < -1e-9) or np.any(v > self.v_max_mps * (1 + 1e-9)):
-            raise ConfigError("v_mps", f"speeds must lie in [0, {self.v_max_mps:g}] m/s for this integrator")
-        edges, coefs = self._table(float(accel_mps2))
-        x = np.clip(v, 0.0, self.v_max_mps)
-        j = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, len(edges) - 2)
-        c = coefs[j]
-        t = x - edges[j]
-        return c[..., 0] + t * (c[..., 1] + t * (c[..., 2] + t * (c[..., 3] + t * c[..., 4])))
+        if not isinstance(v_mps, float):
+            return self._antiderivative(np.asarray(v_mps, dtype=float), float(accel_mps2))
+        key = ("antiderivative", v_mps, float(accel_mps2))
+        if key not in self._at_speed:
+            self._remember()
+            self._at_speed[key] = self._antiderivative(np.asarray(v_mps, dtype=float), key[2])
+        return self._at_speed[key]
 
-    def _table(self, a: float) -> tuple[np.ndarray, np.ndarray]:
+    def _remember(self) -> None:
+        """Room for one more value at one speed: the memo is emptied when it holds ``_MEMO_SIZE``."""
+        if len(self._at_speed) >= _MEMO_SIZE:
+            self._at_speed.clear()
+
+    def _antiderivative(self, v: np.ndarray, a: float) -> np.ndarray:
+        vmax = self.v_max_mps
+        if v.size:
+            lo, hi = v.min(), v.max()  # NaN compares False, as in the checks of each value
+            if lo < -1e-9 or hi > vmax * (1 + 1e-9):
+                raise ConfigError("v_mps", f"speeds must lie in [0, {vmax:g}] m/s for this integrator")
+            x = v if 0.0 <= lo and hi <= vmax else np.clip(v, 0.0, vmax)
+        else:
+            x = v
+        edges, _, columns = self._table(a)
+        j = np.searchsorted(edges, x, side="right") - 1
+        j = np.minimum(np.maximum(j, 0), len(edges) - 2)
+        c0, c1, c2, c3, c4 = (c[j] for c in columns)
+        t = x - edges[j]
+        return c0 + t * (c1 + t * (c2 + t * (c3 + t * c4)))
+
+    def _table(self, a: float) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """Piece edges, the (pieces, 5) coefficients and their five columns, contiguous."""
         if a not in self._tables:
-            self._tables[a] = self._build_table(a)
+            edges, coefs = self._build_table(a)
+            self._tables[a] = (edges, coefs, tuple(np.ascontiguousarray(coefs[:, p]) for p in range(5)))
         return self._tables[a]
+
+    def chase_g(self, distance_m: float, v_mps: float, v_cap_mps: float, a: float, b: float) -> float:
+        """Fuel (g) of the chase at the cap from ``v_mps`` back to ``v_mps`` over ``distance_m``
+        (:func:`~platoonopt.analysis.profile.chase_profile`), computed once per set of arguments."""
+        key = (distance_m, v_mps, v_cap_mps, a, b)
+        if key not in self._chases:
+            profile = chase_profile(distance_m, 0.0, v_mps, v_mps, a, b, v_cap_mps)
+            self._chases[key] = self.profile_g(profile)
+        return self._chases[key]
 
     def _build_table(self, a: float) -> tuple[np.ndarray, np.ndarray]:
         """Piece edges and, per piece, the quartic antiderivative in (v − edge): 5 coefficients."""
@@ -168,5 +215,5 @@ def round_trip_fuel_g(
     change = change + (integ.antiderivative(vc, -b) - integ.antiderivative(v_mps, -b)) / b
     fuel = np.where(faster, change, -change) / 1000.0 + integ.cruise_g(vc, cruise)
     meets = on_time | early
-    chase = integ.profile_g(chase_profile(distance_m, 0.0, v_mps, v_mps, a, b, v_cap_mps))
+    chase = integ.chase_g(distance_m, v_mps, v_cap_mps, a, b)
     return np.where(meets, fuel, chase), meets
