@@ -57,6 +57,22 @@ def expected_cost_per_vehicle_g(
     return numerator / size
 
 
+def expected_cost_fn(
+    rate_per_s: float, member_cost_g: MemberCost, max_size: int, t0_s: float
+) -> Callable[[float], float]:
+    """r -> :func:`expected_cost_per_vehicle_g` (r, ...), computed once for each distinct min(r, t0_s):
+    a threshold of ``t0_s`` or more costs what ``t0_s`` does, so a search past it repeats no work."""
+    memo: dict[float, float] = {}
+
+    def expected(threshold_s: float) -> float:
+        r = min(threshold_s, t0_s)
+        if r not in memo:
+            memo[r] = expected_cost_per_vehicle_g(r, rate_per_s, member_cost_g, max_size, t0_s)
+        return memo[r]
+
+    return expected
+
+
 def minimize_on_interval(
     fn: Callable[[float], float], hi_s: float, candidates: Sequence[float] = ()
 ) -> tuple[float, float]:

@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from platoonopt.analysis.arrivals import MemberCost, expected_cost_per_vehicle_g, minimize_on_interval
+from platoonopt.analysis.arrivals import MemberCost, expected_cost_fn, minimize_on_interval
 from platoonopt.analysis.increments import checked_inputs
 from platoonopt.analysis.profile_fuel import FuelIntegrator, round_trip_fuel_g, shortest_time_s
 from platoonopt.errors import ConfigError, check_range
@@ -413,8 +413,9 @@ def closed_loop_cost_g(threshold_s: float, fuel_model: FuelModel, junction: Clos
     """
     r = check_range("threshold_s", threshold_s, 0.0, BOUNDS["threshold_s"].hi)
     cost = closed_loop_member_cost_fn(fuel_model, junction)
-    lam = junction.arrival_rate_vph / 3600.0
-    return expected_cost_per_vehicle_g(r, lam, cost, junction.max_platoon_size, junction.t0_s)
+    return expected_cost_fn(
+        junction.arrival_rate_vph / 3600.0, cost, junction.max_platoon_size, junction.t0_s
+    )(r)
 
 
 # ---------------------------------------------------------------------- optimal threshold
@@ -449,12 +450,8 @@ def closed_loop_threshold(fuel_model: FuelModel, junction: ClosedLoopJunction) -
     golden section; ties to the smaller r). Beyond D1/V0 the cost no longer changes, so an optimum
     there is reported as D1/V0 (``"always"``)."""
     cost = closed_loop_member_cost_fn(fuel_model, junction)
-    lam = junction.arrival_rate_vph / 3600.0
     t0 = junction.t0_s
-
-    def expected(r: float) -> float:
-        return expected_cost_per_vehicle_g(r, lam, cost, junction.max_platoon_size, t0)
-
+    expected = expected_cost_fn(junction.arrival_rate_vph / 3600.0, cost, junction.max_platoon_size, t0)
     r, value = minimize_on_interval(expected, SEARCH_MAX_S, candidates=(t0,))
     if value >= 0.0:
         r, value, case = 0.0, 0.0, "never"

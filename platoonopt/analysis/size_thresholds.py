@@ -74,6 +74,10 @@ class ChainModel:
             np.asarray(member_cost_g(self.s, k), dtype=float) * lam**k * np.exp(-lam * self.s)
             for k in range(1, self.positions + 1)
         ]
+        self._cum_first = _cumulative(self._weighted[0], self.step_s) if self._weighted else None
+        # The thresholds of the last evaluation and, per position reached, the partial sums after it:
+        # a search that varies r(k) alone reuses the work on positions 1..k-1.
+        self._last: tuple[list[float], list[tuple[float, np.ndarray, float, float]]] = ([], [])
 
     def expected_cost_g(self, thresholds_s: Sequence[float]) -> float:
         """J (g per vehicle) of thresholds r(1), r(2), ...; positions past the list use its last entry."""
@@ -81,12 +85,13 @@ class ChainModel:
         if not r or r[0] <= 0.0:
             return 0.0
         lam, s, step = self.rate_per_s, self.s, self.step_s
-        cum_w = _cumulative(self._weighted[0], step)
-        numerator = float(np.interp(r[0], s, cum_w))
-        cum_g = np.minimum(s, r[0])  # ∫_0^s g_1, exact
-        survive = -math.expm1(-lam * r[0])
-        size = 1.0 + survive
-        for k in range(2, self.positions + 1):
+        states = self._shared_states(r)
+        if not states:
+            numerator = float(np.interp(r[0], s, self._cum_first))
+            survive = -math.expm1(-lam * r[0])
+            states.append((numerator, np.minimum(s, r[0]), survive, 1.0 + survive))  # ∫_0^s g_1, exact
+        numerator, cum_g, survive, size = states[-1]
+        for k in range(len(states) + 1, self.positions + 1):
             rk = r[k - 1]
             if rk <= 0.0 or survive < 1e-15:
                 break
@@ -95,7 +100,17 @@ class ChainModel:
             cum_g = _cumulative(g, step)
             survive *= -math.expm1(-lam * rk)
             size += survive
+            states.append((numerator, cum_g, survive, size))
+        self._last = (r, states)
         return numerator / size
+
+    def _shared_states(self, r: list[float]) -> list[tuple[float, np.ndarray, float, float]]:
+        """The last evaluation's partial sums for the positions whose thresholds ``r`` shares with it."""
+        last_r, last_states = self._last
+        same = 0
+        while same < min(len(r), len(last_r), len(last_states)) and r[same] == last_r[same]:
+            same += 1
+        return last_states[:same]
 
     def _table(self, thresholds_s: Sequence[float]) -> list[float]:
         values = [min(max(float(v), 0.0), self.t0_s) for v in thresholds_s]
