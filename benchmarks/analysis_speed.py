@@ -192,9 +192,11 @@ def bound_inputs(scen, folder: Path):
 
 def bounds_part(inputs) -> dict[str, Any]:
     """ΔF1, ΔF2 and platoons of the clairvoyant and the network bound, in total and per junction."""
+    from platoonopt.experiments import bound
     from platoonopt.experiments.bound import clairvoyant_bound
     from platoonopt.experiments.network_bound import network_bound
 
+    bound._TABLE_MEMO.clear()  # the detections seen for the first time, as each seed's are in compare
     out = {}
     for name, solve in (("clairvoyant", clairvoyant_bound), ("network", network_bound)):
         res = solve(*inputs)

@@ -184,13 +184,40 @@ def junction_vehicles(
     for row in rows.itertuples(index=False):
         speed = float(getattr(row, "speed_mps", settings.v0_mps))
         speed = settings.v0_mps if not np.isfinite(speed) else min(max(speed, 0.0), settings.v_cap_mps)
-        table = envelope(
-            arrival_table(info.d1_m, speed, gentle, fuel_model),
-            arrival_table(info.d1_m, speed, hard, fuel_model),
-        )
+        table = _vehicle_table(info.d1_m, speed, gentle, hard, fuel_model)
         route = tuple(getattr(row, "route_edges", ()) or ())
         vehicles.append((float(row.time_s), PairingVehicle(str(row.vehicle_id), table, route)))
     return vehicles
+
+
+#: Arrival tables kept for the next bound of the same detections (the network bound after the
+#: per-junction one); the memo is emptied when it holds this many.
+_TABLE_MEMO_SIZE = 2048
+_TABLE_MEMO: dict[tuple, ArrivalTable] = {}
+
+
+def _vehicle_table(
+    d1_m: float, speed_mps: float, gentle: ManeuverLimits, hard: ManeuverLimits, fuel_model: object
+) -> ArrivalTable:
+    """The envelope of a vehicle's gentle and hard arrival tables, computed once per set of inputs
+    (its arrays read-only, as they are shared)."""
+    key = (float(d1_m), float(speed_mps), gentle, hard, fuel_model)
+    try:
+        table = _TABLE_MEMO.get(key)
+    except TypeError:  # a cost model that cannot be hashed: no memo
+        key, table = None, None
+    if table is None:
+        table = envelope(
+            arrival_table(d1_m, speed_mps, gentle, fuel_model),
+            arrival_table(d1_m, speed_mps, hard, fuel_model),
+        )
+        if key is not None:
+            for values in (table.duration_s, table.fuel_g, table.cruise_speed_mps):
+                values.setflags(write=False)
+            if len(_TABLE_MEMO) >= _TABLE_MEMO_SIZE:
+                _TABLE_MEMO.clear()
+            _TABLE_MEMO[key] = table
+    return table
 
 
 def solve_junction(
