@@ -73,6 +73,50 @@ def expected_cost_fn(
     return expected
 
 
+class SharedScanCost:
+    """``member_cost_g`` that keeps the first ``size`` results it computes, by (k, s).
+
+    Searches of one member cost at several arrival rates evaluate the same headway grids in their
+    81-point scans (the grid depends on r, not on λ), so all but the first reuse the first's costs.
+    Each call returns a copy: the kept arrays are never handed out.
+    """
+
+    def __init__(self, member_cost_g: MemberCost, size: int = 1024) -> None:
+        self.member_cost_g = member_cost_g
+        self.size = size
+        self._kept: dict[tuple[int, tuple[int, ...], bytes], np.ndarray] = {}
+
+    def __call__(self, s_s: np.ndarray, k: int) -> np.ndarray:
+        s = np.asarray(s_s, dtype=float)
+        key = (k, s.shape, s.tobytes())
+        kept = self._kept.get(key)
+        if kept is None:
+            kept = self.member_cost_g(s, k)
+            if len(self._kept) >= self.size:
+                return kept
+            self._kept[key] = kept
+        return kept.copy()
+
+
+#: The shared member costs of the last two cost models (:func:`shared_scan_cost`).
+_SHARED: dict[tuple, SharedScanCost] = {}
+
+
+def shared_scan_cost(key: tuple, member_cost_g: MemberCost) -> MemberCost:
+    """The :class:`SharedScanCost` of the member cost named ``key`` (hashable: the cost model and every
+    input the cost depends on), ``member_cost_g`` wrapped the first time; the two latest are kept.
+    An unhashable key (a cost model that cannot be hashed) gives ``member_cost_g`` itself."""
+    try:
+        shared = _SHARED.get(key)
+    except TypeError:
+        return member_cost_g
+    if shared is None:
+        if len(_SHARED) >= 2:
+            _SHARED.pop(next(iter(_SHARED)))
+        shared = _SHARED[key] = SharedScanCost(member_cost_g)
+    return shared
+
+
 def minimize_on_interval(
     fn: Callable[[float], float], hi_s: float, candidates: Sequence[float] = ()
 ) -> tuple[float, float]:

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from platoonopt.analysis.arrivals import expected_cost_per_vehicle_g, minimize_on_interval
+from platoonopt.analysis.arrivals import expected_cost_per_vehicle_g, minimize_on_interval, shared_scan_cost
 from platoonopt.analysis.increments import (
     VARIANTS,
     Variant,
@@ -179,8 +179,10 @@ def optimal_threshold(
     r_opt, cost = r_star, None
     if arrival_rate_vph is not None:
         lam = arrival_rate_vph / 3600.0
+        pair = (fuel_model, variant, d1_m, d2_m, v0_mps, v_cap_mps, eta, accel_mps2, decel_mps2, gap_s)
+        shared = shared_scan_cost(pair, tc)  # rates of one junction share their scans
         r_opt, cost = minimize_on_interval(
-            lambda r: expected_cost_per_vehicle_g(r, lam, tc, max_platoon_size, d1_m / v0_mps),
+            lambda r: expected_cost_per_vehicle_g(r, lam, shared, max_platoon_size, d1_m / v0_mps),
             hf,
             candidates=(r_star,),
         )
