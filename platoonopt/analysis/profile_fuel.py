@@ -195,10 +195,11 @@ def round_trip_fuel_g(
     a, b = accel_mps2, decel_mps2
     t = np.asarray(time_s, dtype=float)
     dev = distance_m - v_mps * t
+    abs_dev = np.abs(dev)
     alpha = 0.5 * (1.0 / a + 1.0 / b)
-    disc = t * t - 4.0 * alpha * np.abs(dev)
+    disc = t * t - 4.0 * alpha * abs_dev
     with np.errstate(invalid="ignore", divide="ignore"):
-        u = np.nan_to_num(2.0 * np.abs(dev) / (t + np.sqrt(np.maximum(disc, 0.0))))
+        u = np.nan_to_num(2.0 * abs_dev / (t + np.sqrt(np.maximum(disc, 0.0))))
     faster = dev >= 0
     vc = np.where(faster, v_mps + u, v_mps - u)
     on_time = (t > 0) & (disc >= 0) & (vc <= v_cap_mps * (1 + 1e-12)) & (vc >= 0)

@@ -97,7 +97,7 @@ class ChainModel:
                 break
             g = cum_g - np.interp(s - rk, s, cum_g, left=0.0)
             numerator += _integral(self._weighted[k - 1] * g, step)
-            cum_g = _cumulative(g, step)
+            cum_g = _cumulative(g, step) if k < self.positions else g  # the last is not integrated on
             survive *= -math.expm1(-lam * rk)
             size += survive
             states.append((numerator, cum_g, survive, size))
@@ -200,8 +200,16 @@ def closed_loop_size_thresholds(
 
 def _cumulative(y: np.ndarray, step: float) -> np.ndarray:
     """∫_0^s y on the grid (trapezoid), starting at 0."""
-    return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * step)])
+    out = np.empty(y.size)
+    out[0] = 0.0
+    pieces = y[1:] + y[:-1]
+    pieces *= 0.5
+    pieces *= step
+    np.add.accumulate(pieces, out=out[1:])
+    return out
 
 
 def _integral(y: np.ndarray, step: float) -> float:
-    return float(np.sum(0.5 * (y[1:] + y[:-1])) * step)
+    pieces = y[1:] + y[:-1]
+    pieces *= 0.5
+    return float(np.add.reduce(pieces) * step)
