@@ -196,7 +196,7 @@ def bounds_part(inputs) -> dict[str, Any]:
     from platoonopt.experiments.bound import clairvoyant_bound
     from platoonopt.experiments.network_bound import network_bound
 
-    bound._TABLE_MEMO.clear()  # the detections seen for the first time, as each seed's are in compare
+    getattr(bound, "_TABLE_MEMO", {}).clear()  # the detections seen for the first time, as in compare
     out = {}
     for name, solve in (("clairvoyant", clairvoyant_bound), ("network", network_bound)):
         res = solve(*inputs)
