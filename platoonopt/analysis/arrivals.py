@@ -40,13 +40,21 @@ def expected_cost_per_vehicle_g(
         return 0.0
     p = -math.expm1(-lam * r)
     step = r / points
+    ks, pk = [], 1.0  # the positions reached before the chain's probability falls below 1e-15
+    for k in range(1, max_size):
+        ks.append(k)
+        pk *= p
+        if pk < 1e-15:
+            break
+    grids = [np.arange(points * k + 1) * step for k in ks]  # g_k lives on [0, k·r]
+    costs = member_costs(member_cost_g, grids, ks)
     g = np.ones(points + 1)  # g_1 on the grid s = 0, step, ..., r
     numerator, size, pk = 0.0, 1.0, 1.0
     for k in range(1, max_size):
         pk *= p
         size += pk
-        s = np.arange(g.size) * step
-        y = member_cost_g(s, k) * lam**k * np.exp(-lam * s) * g
+        s = grids[k - 1]
+        y = costs[k - 1] * lam**k * np.exp(-lam * s) * g
         numerator += float(np.sum(0.5 * (y[1:] + y[:-1])) * step)
         if pk < 1e-15:
             break
@@ -55,6 +63,55 @@ def expected_cost_per_vehicle_g(
         shifted = np.concatenate([np.zeros(points), cum[:-points]])
         g = cum - shifted  # g_{k+1}(s) = ∫_{s−r}^{s} g_k
     return numerator / size
+
+
+def member_costs(
+    member_cost_g: MemberCost, grids: Sequence[np.ndarray], ks: Sequence[int]
+) -> list[np.ndarray]:
+    """``[c(s, k) for s, k in zip(grids, ks)]``, in one evaluation when the cost offers one.
+
+    A member cost may carry ``many(grids, ks)``, which returns the same list (element by element the
+    same floats: each result depends on its own headway and position only) from a single pass over
+    all the headways, which is much cheaper than one pass per position on grids of this size.
+    """
+    many = getattr(member_cost_g, "many", None)
+    if many is None or not grids:
+        return [member_cost_g(s, k) for s, k in zip(grids, ks, strict=True)]
+    return many(grids, ks)
+
+
+def positionwise_cost(
+    cost_at: Callable[[np.ndarray, tuple], np.ndarray], position: Callable[[int], tuple]
+) -> MemberCost:
+    """c(s, k) = ``cost_at(s, position(k))``, with the ``many`` of :func:`member_costs`.
+
+    ``position(k)`` is a tuple of the floats the cost takes from k; ``cost_at`` must compute each
+    headway's cost from that headway and those values alone (element by element), so that ``many``
+    can call it once on all grids with the values repeated per headway and get the same floats.
+    """
+
+    def cost(s: np.ndarray, k: int) -> np.ndarray:
+        return cost_at(np.asarray(s, dtype=float), position(k))
+
+    def many(grids: Sequence[np.ndarray], ks: Sequence[int]) -> list[np.ndarray]:
+        s = np.concatenate([np.asarray(g, dtype=float).ravel() for g in grids])
+        values = [position(k) for k in ks]
+        columns = tuple(
+            np.concatenate(
+                [np.full(np.size(g), v[i], dtype=float) for g, v in zip(grids, values, strict=True)]
+            )
+            for i in range(len(values[0]))
+        )
+        return split_like(cost_at(s, columns), grids)
+
+    cost.many = many  # type: ignore[attr-defined]
+    return cost
+
+
+def split_like(values: np.ndarray, grids: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """``values`` (all grids' headways, concatenated) cut back into one array per grid."""
+    ends = np.cumsum([np.size(s) for s in grids])
+    return [values[end - np.size(s) : end].reshape(np.shape(s)) for s, end in zip(grids, ends, strict=True)]
 
 
 def expected_cost_fn(
@@ -85,6 +142,20 @@ class SharedScanCost:
         self.member_cost_g = member_cost_g
         self.size = size
         self._kept: dict[tuple[int, tuple[int, ...], bytes], np.ndarray] = {}
+
+    def many(self, grids: Sequence[np.ndarray], ks: Sequence[int]) -> list[np.ndarray]:
+        """:func:`member_costs` of the wrapped cost, through what is kept."""
+        arrays = [np.asarray(s, dtype=float) for s in grids]
+        keys = [(k, s.shape, s.tobytes()) for s, k in zip(arrays, ks, strict=True)]
+        missing = [i for i, key in enumerate(keys) if key not in self._kept]
+        costs = member_costs(self.member_cost_g, [arrays[i] for i in missing], [ks[i] for i in missing])
+        fresh = dict(zip(missing, costs, strict=True))
+        out = []
+        for i, key in enumerate(keys):
+            if i in fresh and len(self._kept) < self.size:
+                self._kept[key] = fresh[i]
+            out.append(self._kept[key].copy() if key in self._kept else fresh[i])
+        return out
 
     def __call__(self, s_s: np.ndarray, k: int) -> np.ndarray:
         s = np.asarray(s_s, dtype=float)

@@ -42,7 +42,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from platoonopt.analysis.arrivals import MemberCost, expected_cost_fn, minimize_on_interval
+from platoonopt.analysis.arrivals import MemberCost, expected_cost_fn, minimize_on_interval, positionwise_cost
 from platoonopt.analysis.increments import checked_inputs
 from platoonopt.analysis.profile_fuel import FuelIntegrator, round_trip_fuel_g, shortest_time_s
 from platoonopt.errors import ConfigError, check_range
@@ -141,14 +141,7 @@ class ClosedLoopJunction:
     ) -> ClosedLoopJunction:
         """A junction of this geometry and truck rate under run parameters ``params``."""
         shared = (
-            "v0_mps",
-            "v_cap_mps",
-            "eta",
-            "accel_mps2",
-            "decel_mps2",
-            "max_platoon_size",
-            "value_of_time_g_per_s",
-            "r2_m",
+            "v0_mps v_cap_mps eta accel_mps2 decel_mps2 max_platoon_size value_of_time_g_per_s r2_m".split()
         )
         values = {name: getattr(params, name) for name in shared}
         return cls(
@@ -343,20 +336,27 @@ class _JunctionCosts:
         )
 
 
-def _terms(j: ClosedLoopJunction, c: _JunctionCosts, s: np.ndarray, k: int) -> _Terms:
-    """Every term of the k-th member's cost at total headways ``s`` (validated inputs)."""
-    v0, vf, a, b = j.v0_mps, j.v_cap_mps, j.accel_mps2, j.decel_mps2
-    d_b = (vf**2 - v0**2) / (2.0 * b)
-    x_cap = j.d1_m + j.d2_m + d_b  # released at the end of D2 at V̂f, then slows to V0
-    t_cap = x_cap / v0 - shortest_time_s(x_cap, v0, vf, a, b)
-    t = np.minimum(time_gained_s(s, k, j.gap_s), t_cap)
-    x = np.maximum(maneuver_distance_m(t, v0, vf, a, b) * (1.0 + _SLACK), j.d1_m)
-    x = np.minimum(x, x_cap * (1.0 + _SLACK))
-    fuel = maneuver_fuel_g(c.integ, t, x, j.d1_m, v0, vf, a, b)
-    plat = platooned_distance_m(x, j.d1_m, j.d2_m) * credited(k, v0, j.r2_m)
+def _position(j: ClosedLoopJunction, c: _JunctionCosts, k: int) -> tuple[float, bool, float, float]:
+    """What the k-th member's cost takes from k: k·gap_s, its credit, saving per metre, merge fuel."""
     saving = c.saving_first if k == 1 else c.saving_later
     # Member k dips when any of the k links ahead of it (its own included) merges two approaches.
     merge = (1.0 - (1.0 - j.cross_share) ** k) * c.dip_g
+    return k * j.gap_s, credited(k, j.v0_mps, j.r2_m), saving, merge
+
+
+def _terms(j: ClosedLoopJunction, c: _JunctionCosts, s: np.ndarray, position: tuple) -> _Terms:
+    """Every term of a member's cost at total headways ``s`` (validated inputs); ``position`` is
+    :func:`_position` of its k, or those four as arrays, one value per headway."""
+    v0, vf, a, b = j.v0_mps, j.v_cap_mps, j.accel_mps2, j.decel_mps2
+    k_gap_s, is_credited, saving, merge = position
+    d_b = (vf**2 - v0**2) / (2.0 * b)
+    x_cap = j.d1_m + j.d2_m + d_b  # released at the end of D2 at V̂f, then slows to V0
+    t_cap = x_cap / v0 - shortest_time_s(x_cap, v0, vf, a, b)
+    t = np.minimum(s - k_gap_s, t_cap)  # time_gained_s
+    x = np.maximum(maneuver_distance_m(t, v0, vf, a, b) * (1.0 + _SLACK), j.d1_m)
+    x = np.minimum(x, x_cap * (1.0 + _SLACK))
+    fuel = maneuver_fuel_g(c.integ, t, x, j.d1_m, v0, vf, a, b)
+    plat = platooned_distance_m(x, j.d1_m, j.d2_m) * is_credited
     return _Terms(t, x, plat, fuel, -saving * plat, -j.value_of_time_g_per_s * t, merge)
 
 
@@ -370,10 +370,10 @@ def closed_loop_member_cost_fn(fuel_model: FuelModel, junction: ClosedLoopJuncti
     """
     shared = _JunctionCosts.of(fuel_model, junction)
 
-    def cost(s: np.ndarray, k: int) -> np.ndarray:
-        return _terms(junction, shared, np.asarray(s, dtype=float), k).cost_g
-
-    return cost
+    return positionwise_cost(
+        lambda s, position: _terms(junction, shared, s, position).cost_g,
+        lambda k: _position(junction, shared, k),
+    )
 
 
 def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: ArrayLike, k: int = 1):
@@ -383,7 +383,8 @@ def closed_loop_terms(fuel_model: FuelModel, junction: ClosedLoopJunction, s_s: 
     import pandas as pd
 
     s = np.atleast_1d(np.asarray(s_s, dtype=float))
-    t = _terms(junction, _JunctionCosts.of(fuel_model, junction), s, k)
+    shared = _JunctionCosts.of(fuel_model, junction)
+    t = _terms(junction, shared, s, _position(junction, shared, k))
     return pd.DataFrame(
         {
             "headway_s": s,

@@ -33,6 +33,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from numpy.typing import ArrayLike
 
+from platoonopt.analysis.arrivals import positionwise_cost
 from platoonopt.analysis.profile_fuel import FuelIntegrator, round_trip_fuel_g, shortest_time_s
 from platoonopt.errors import ConfigError, check_range
 from platoonopt.params import BOUNDS, RunParams
@@ -235,14 +236,13 @@ def member_cost_fn(
     f2_first = -fuel_model.platoon_saving_per_m(v0_mps, eta, True) * d2_m
     f2_next = -fuel_model.platoon_saving_per_m(v0_mps, eta, False) * d2_m
 
-    def cost(s: np.ndarray, k: int) -> np.ndarray:
-        s = np.asarray(s, dtype=float)
-        f1, meets = _pair_g(
-            s, np.full_like(s, k * gap_s), fuel_model, d1_m, v0_mps, v_cap_mps, variant, a, b, integ
-        )
-        return f1 + np.where(meets, f2_first if k == 1 else f2_next, 0.0)
+    def cost_at(s: np.ndarray, position: tuple) -> np.ndarray:
+        k_gap_s, f2 = position  # one value, or one per headway
+        gap = np.broadcast_to(np.asarray(k_gap_s, dtype=float), s.shape)
+        f1, meets = _pair_g(s, gap, fuel_model, d1_m, v0_mps, v_cap_mps, variant, a, b, integ)
+        return f1 + np.where(meets, f2, 0.0)
 
-    return cost
+    return positionwise_cost(cost_at, lambda k: (k * gap_s, f2_first if k == 1 else f2_next))
 
 
 def _pair_g(

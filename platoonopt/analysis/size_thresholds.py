@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from platoonopt.analysis.arrivals import MemberCost, minimize_on_interval
+from platoonopt.analysis.arrivals import MemberCost, member_costs, minimize_on_interval
 
 if TYPE_CHECKING:
     from platoonopt.analysis.closed_loop import ClosedLoopJunction
@@ -70,9 +70,11 @@ class ChainModel:
         self.step_s = self.t0_s / POINTS_PER_T0
         self.s = np.arange(POINTS_PER_T0 * max(self.positions, 1) + 1) * self.step_s
         lam = self.rate_per_s
+        ks = range(1, self.positions + 1)
+        costs = member_costs(member_cost_g, [self.s] * self.positions, ks)
         self._weighted = [
-            np.asarray(member_cost_g(self.s, k), dtype=float) * lam**k * np.exp(-lam * self.s)
-            for k in range(1, self.positions + 1)
+            np.asarray(c, dtype=float) * lam**k * np.exp(-lam * self.s)
+            for c, k in zip(costs, ks, strict=True)
         ]
         self._cum_first = _cumulative(self._weighted[0], self.step_s) if self._weighted else None
         # The thresholds of the last evaluation and, per position reached, the partial sums after it:

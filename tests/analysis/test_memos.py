@@ -1,18 +1,27 @@
-"""What the analysis keeps between evaluations changes no result: each kept value equals a fresh one."""
+"""What the analysis keeps between evaluations, and the member costs it evaluates for every platoon
+position in one pass, change no result: each value equals the one computed afresh, on its own."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from platoonopt.analysis.arrivals import SharedScanCost, expected_cost_fn, expected_cost_per_vehicle_g
+from platoonopt.analysis.arrivals import (
+    SharedScanCost,
+    expected_cost_fn,
+    expected_cost_per_vehicle_g,
+    member_costs,
+)
 from platoonopt.analysis.closed_loop import ClosedLoopJunction, closed_loop_member_cost_fn
+from platoonopt.analysis.increments import member_cost_fn
 from platoonopt.analysis.profile_fuel import FuelIntegrator
 from platoonopt.analysis.size_thresholds import ChainModel
 from platoonopt.controllers.maneuver import ManeuverLimits, arrival_table, envelope
 from platoonopt.errors import ConfigError
 from platoonopt.experiments.bound import _vehicle_table
 from platoonopt.fuel import FuelModel
+from platoonopt.params import RunParams
+from platoonopt.scenario.drafting import cost_model
 
 HDV = FuelModel.from_sumo("HBEFA3/HDV_D_EU6")
 JUNCTION = ClosedLoopJunction(d1_m=1000.0, d2_m=300.0, arrival_rate_vph=490.0, max_platoon_size=4)
@@ -74,3 +83,19 @@ def test_a_vehicle_table_kept_for_the_next_bound_equals_a_fresh_envelope() -> No
         assert kept.baseline_fuel_g == fresh.baseline_fuel_g
     with pytest.raises(ValueError):
         kept.fuel_g[0] = 0.0  # shared between bounds: read-only
+
+
+@pytest.mark.parametrize(
+    "model", [HDV, cost_model(RunParams(powertrain="electric"))], ids=["hdv", "electric"]
+)
+def test_every_position_in_one_pass_equals_one_pass_per_position(model) -> None:
+    junction = ClosedLoopJunction(
+        d1_m=1000.0, d2_m=300.0, arrival_rate_vph=490.0, cross_share=0.43, value_of_time_g_per_s=0.5
+    )
+    pair = member_cost_fn(model, 1000.0, 300.0, 13.4112, 17.8816, 0.1, gap_s=2.5)
+    for cost in (closed_loop_member_cost_fn(model, junction), pair, SharedScanCost(pair, size=3)):
+        grids = [np.arange(200 * k + 1) * 0.37 for k in (1, 2, 3, 4)] + [np.array([0.0, 80.0, 200.0])]
+        ks = [1, 2, 3, 4, 9]
+        for _ in range(2):  # the shared cost: once computed, then kept or not
+            for s, k, together in zip(grids, ks, member_costs(cost, grids, ks), strict=True):
+                assert np.array_equal(together, cost(s, k))
