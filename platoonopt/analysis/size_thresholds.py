@@ -36,7 +36,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from platoonopt.analysis.arrivals import MemberCost, minimize_on_interval
+from platoonopt.analysis.arrivals import MemberCost, member_costs, minimize_on_interval
 
 if TYPE_CHECKING:
     from platoonopt.analysis.closed_loop import ClosedLoopJunction
@@ -70,10 +70,16 @@ class ChainModel:
         self.step_s = self.t0_s / POINTS_PER_T0
         self.s = np.arange(POINTS_PER_T0 * max(self.positions, 1) + 1) * self.step_s
         lam = self.rate_per_s
+        ks = range(1, self.positions + 1)
+        costs = member_costs(member_cost_g, [self.s] * self.positions, ks)
         self._weighted = [
-            np.asarray(member_cost_g(self.s, k), dtype=float) * lam**k * np.exp(-lam * self.s)
-            for k in range(1, self.positions + 1)
+            np.asarray(c, dtype=float) * lam**k * np.exp(-lam * self.s)
+            for c, k in zip(costs, ks, strict=True)
         ]
+        self._cum_first = _cumulative(self._weighted[0], self.step_s) if self._weighted else None
+        # The thresholds of the last evaluation and, per position reached, the partial sums after it:
+        # a search that varies r(k) alone reuses the work on positions 1..k-1.
+        self._last: tuple[list[float], list[tuple[float, np.ndarray, float, float]]] = ([], [])
 
     def expected_cost_g(self, thresholds_s: Sequence[float]) -> float:
         """J (g per vehicle) of thresholds r(1), r(2), ...; positions past the list use its last entry."""
@@ -81,21 +87,32 @@ class ChainModel:
         if not r or r[0] <= 0.0:
             return 0.0
         lam, s, step = self.rate_per_s, self.s, self.step_s
-        cum_w = _cumulative(self._weighted[0], step)
-        numerator = float(np.interp(r[0], s, cum_w))
-        cum_g = np.minimum(s, r[0])  # ∫_0^s g_1, exact
-        survive = -math.expm1(-lam * r[0])
-        size = 1.0 + survive
-        for k in range(2, self.positions + 1):
+        states = self._shared_states(r)
+        if not states:
+            numerator = float(np.interp(r[0], s, self._cum_first))
+            survive = -math.expm1(-lam * r[0])
+            states.append((numerator, np.minimum(s, r[0]), survive, 1.0 + survive))  # ∫_0^s g_1, exact
+        numerator, cum_g, survive, size = states[-1]
+        for k in range(len(states) + 1, self.positions + 1):
             rk = r[k - 1]
             if rk <= 0.0 or survive < 1e-15:
                 break
             g = cum_g - np.interp(s - rk, s, cum_g, left=0.0)
             numerator += _integral(self._weighted[k - 1] * g, step)
-            cum_g = _cumulative(g, step)
+            cum_g = _cumulative(g, step) if k < self.positions else g  # the last is not integrated on
             survive *= -math.expm1(-lam * rk)
             size += survive
+            states.append((numerator, cum_g, survive, size))
+        self._last = (r, states)
         return numerator / size
+
+    def _shared_states(self, r: list[float]) -> list[tuple[float, np.ndarray, float, float]]:
+        """The last evaluation's partial sums for the positions whose thresholds ``r`` shares with it."""
+        last_r, last_states = self._last
+        same = 0
+        while same < min(len(r), len(last_r), len(last_states)) and r[same] == last_r[same]:
+            same += 1
+        return last_states[:same]
 
     def _table(self, thresholds_s: Sequence[float]) -> list[float]:
         values = [min(max(float(v), 0.0), self.t0_s) for v in thresholds_s]
@@ -185,8 +202,16 @@ def closed_loop_size_thresholds(
 
 def _cumulative(y: np.ndarray, step: float) -> np.ndarray:
     """∫_0^s y on the grid (trapezoid), starting at 0."""
-    return np.concatenate([[0.0], np.cumsum(0.5 * (y[1:] + y[:-1]) * step)])
+    out = np.empty(y.size)
+    out[0] = 0.0
+    pieces = y[1:] + y[:-1]
+    pieces *= 0.5
+    pieces *= step
+    np.add.accumulate(pieces, out=out[1:])
+    return out
 
 
 def _integral(y: np.ndarray, step: float) -> float:
-    return float(np.sum(0.5 * (y[1:] + y[:-1])) * step)
+    pieces = y[1:] + y[:-1]
+    pieces *= 0.5
+    return float(np.add.reduce(pieces) * step)
