@@ -145,9 +145,7 @@ def bound_inputs(scen, folder: Path):
     import numpy as np
     import pandas as pd
 
-    from platoonopt.controllers.mpc import MpcController, planning_decel_mps2
-    from platoonopt.experiments.bound import BoundSettings
-    from platoonopt.experiments.tables import route_edges
+    from platoonopt.experiments.tables import bound_settings, route_edges
     from platoonopt.fuel import FuelModel
     from platoonopt.scenario.spec import build_scenario
     from platoonopt.sumo.executor import control_context
@@ -172,21 +170,7 @@ def bound_inputs(scen, folder: Path):
     det = pd.DataFrame(
         rows, columns=["vehicle_id", "junction_id", "branch", "time_s", "speed_mps", "route_edges"]
     )
-    v_min = min(p.v_min_mps, p.v0_mps)
-    mpc = MpcController()
-    settings = BoundSettings(
-        v0_mps=p.v0_mps,
-        v_cap_mps=p.v_cap_mps,
-        v_min_mps=v_min,
-        accel_mps2=p.accel_mps2,
-        decel_mps2=p.decel_mps2,
-        gentle_decel_mps2=planning_decel_mps2(fuel, ctx, v_min),
-        eta=p.eta,
-        platoon_gap_s=p.platoon_gap_s,
-        max_platoon_size=p.max_platoon_size,
-        late_join_s=mpc.late_join_s,
-        chase_beyond_platoon=mpc.chase_beyond_platoon,
-    )
+    settings = bound_settings(p, ctx, fuel)
     return det, ctx.junctions, fuel, settings
 
 

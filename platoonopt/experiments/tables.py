@@ -219,6 +219,30 @@ def completed_fuel_g(table: pd.DataFrame, folder: Path) -> dict[str, float]:
     return out
 
 
+def bound_settings(p: Any, ctx: Any, fuel_model: Any) -> Any:
+    """The :class:`~.bound.BoundSettings` of a run with parameters ``p`` and control context ``ctx``:
+    the run's limits, the gentle deceleration the MPC plans with, and late joins priced as the
+    MPC's defaults price them."""
+    from platoonopt.controllers.mpc import MpcController, planning_decel_mps2
+    from platoonopt.experiments.bound import BoundSettings
+
+    v_min = min(p.v_min_mps, p.v0_mps)
+    mpc = MpcController()
+    return BoundSettings(
+        v0_mps=p.v0_mps,
+        v_cap_mps=p.v_cap_mps,
+        v_min_mps=v_min,
+        accel_mps2=p.accel_mps2,
+        decel_mps2=p.decel_mps2,
+        gentle_decel_mps2=planning_decel_mps2(fuel_model, ctx, v_min),
+        eta=p.eta,
+        platoon_gap_s=p.platoon_gap_s,
+        max_platoon_size=p.max_platoon_size,
+        late_join_s=mpc.late_join_s,
+        chase_beyond_platoon=mpc.chase_beyond_platoon,
+    )
+
+
 def bound_frame(
     scenario: Any, folder: Path, none_rows: pd.DataFrame, fuel_model: Any, seeds: tuple[int, ...]
 ) -> tuple[pd.DataFrame, dict[str, int]]:
@@ -230,15 +254,12 @@ def bound_frame(
     ``network_`` columns are the network bound of the same detections
     (:func:`~.network_bound.network_bound`: platoons valued across the cascade).
     """
-    from platoonopt.controllers.mpc import MpcController, planning_decel_mps2
-    from platoonopt.experiments.bound import BoundSettings, clairvoyant_bound, detections_from_events
+    from platoonopt.experiments.bound import clairvoyant_bound, detections_from_events
     from platoonopt.experiments.network_bound import network_bound
     from platoonopt.scenario.spec import build_scenario
     from platoonopt.sumo.executor import control_context
 
     p = scenario.params
-    v_min = min(p.v_min_mps, p.v0_mps)
-    mpc = MpcController()  # the bound prices late joins as the MPC's defaults do
     rows = []
     counts = dict.fromkeys(scenario.junction_ids, 0)
     with temporary_folder(prefix="platoonopt-compare-build-") as tmp:
@@ -250,19 +271,7 @@ def bound_frame(
                 counts[str(jid)] = counts.get(str(jid), 0) + int(n)
             routes = route_edges(built.route_file)
             det["route_edges"] = [routes.get(v, ()) for v in det["vehicle_id"]]
-            settings = BoundSettings(
-                v0_mps=p.v0_mps,
-                v_cap_mps=p.v_cap_mps,
-                v_min_mps=v_min,
-                accel_mps2=p.accel_mps2,
-                decel_mps2=p.decel_mps2,
-                gentle_decel_mps2=planning_decel_mps2(fuel_model, ctx, v_min),
-                eta=p.eta,
-                platoon_gap_s=p.platoon_gap_s,
-                max_platoon_size=p.max_platoon_size,
-                late_join_s=mpc.late_join_s,
-                chase_beyond_platoon=mpc.chase_beyond_platoon,
-            )
+            settings = bound_settings(p, ctx, fuel_model)
             none_g = float(none_rows.loc[seed, "total_fuel_g"])
             row: list[Any] = [seed, none_g]
             for solve in (clairvoyant_bound, network_bound):
