@@ -5,6 +5,17 @@ MPC keeps a ledger of what it asked for, so that it sends a command only when so
 takes the executor's links as they are (:meth:`CommandLedger.sync`). A planned member may defer its
 join until it drives close behind its predecessor (``join_gap_m``; see
 :class:`~platoonopt.controllers.mpc.MpcController`).
+
+Lazy links. A vehicle's link is taken from the executor the first time it is looked up in a control
+period (:class:`Links`), not for every joined vehicle each period: reading a state costs SUMO calls,
+and most joined vehicles are platoons far downstream that no decision looks at. This gives the same
+links wherever they are read, because the executor never links a vehicle on its own
+(:mod:`platoonopt.sumo.platoons`): it only breaks links (splits, leaves, exits) or moves a link
+behind a vehicle a ``JoinPlatoon`` was inserted in front of, and a vehicle without a predecessor gets
+one only by a ``JoinPlatoon`` of its own, which the ledger sends after looking its link up. So the
+link of a vehicle last looked up in an earlier period is, when looked up now, what a look-up in
+every period between would have made of it: dropped if it has no predecessor now, else its
+predecessor now.
 """
 
 from __future__ import annotations
@@ -19,6 +30,56 @@ from platoonopt.controllers.base import (
 )
 
 
+class Links(dict[str, str]):
+    """vehicle -> predecessor, each vehicle's entry taken from the executor at its first look-up
+    in a control period (:meth:`refresh` starts a period)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._obs: Observation | None = None
+        self._fresh: set[str] = set()
+
+    def refresh(self, obs: Observation) -> None:
+        """A new control period: each entry is taken from ``obs`` when it is first looked up."""
+        self._obs = obs
+        self._fresh = set()
+
+    def _take(self, vid: str) -> None:
+        if vid in self._fresh:
+            return
+        self._fresh.add(vid)
+        pred = dict.get(self, vid)
+        if pred is None or self._obs is None:
+            return
+        state = self._obs.vehicles.get(vid)
+        if state is not None and state.predecessor_id != pred:
+            if state.predecessor_id is None:
+                dict.__delitem__(self, vid)
+            else:
+                dict.__setitem__(self, vid, state.predecessor_id)
+
+    def get(self, vid: str, default: str | None = None) -> str | None:  # type: ignore[override]
+        self._take(vid)
+        return dict.get(self, vid, default)
+
+    def __getitem__(self, vid: str) -> str:
+        self._take(vid)
+        return dict.__getitem__(self, vid)
+
+    def __contains__(self, vid: object) -> bool:
+        if isinstance(vid, str):
+            self._take(vid)
+        return dict.__contains__(self, vid)
+
+    def pop(self, vid: str, *default: str | None) -> str | None:  # type: ignore[override]
+        self._take(vid)
+        return dict.pop(self, vid, *default)
+
+    def __delitem__(self, vid: str) -> None:
+        self._take(vid)
+        dict.__delitem__(self, vid)
+
+
 class CommandLedger:
     """Speed commands in force, links sent, links of the fallback rule and deferred joins.
 
@@ -31,21 +92,16 @@ class CommandLedger:
     """
 
     def __init__(self, join_gap_m: float | None) -> None:
-        self.joined: dict[str, str] = {}
+        self.joined = Links()
         self.speed_set: set[str] = set()
         self.fb_join: dict[str, str | None] = {}
         self.deferred: dict[str, tuple[str, str]] = {}
         self.join_gap_m = join_gap_m
 
     def sync(self, obs: Observation) -> None:
-        """Take the links as the executor keeps them (it splits platoons itself, or refuses a join)."""
-        for vid in sorted(self.joined):
-            state = obs.vehicles.get(vid)
-            if state is not None and state.predecessor_id != self.joined[vid]:
-                if state.predecessor_id is None:
-                    del self.joined[vid]
-                else:
-                    self.joined[vid] = state.predecessor_id
+        """Take the links as the executor keeps them (it splits platoons itself, or refuses a join),
+        each when it is first looked up in this period."""
+        self.joined.refresh(obs)
 
     def forget(self, vid: str) -> None:
         """Drop a vehicle that left the network."""
