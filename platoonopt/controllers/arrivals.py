@@ -100,88 +100,7 @@ class ArrivalTabulator:
         if already on the grid); sorting by duration with ties in increasing speed gives the order
         ``arrival_table`` has (its speeds are sorted and unique, then stably sorted by duration).
         """
-        lim = self.limits
-        dist = np.asarray(dists_m, dtype=float)
-        vs = np.asarray(speeds_mps, dtype=float)
-        if dist.shape != vs.shape or dist.ndim != 1:
-            raise ValueError("dists_m and speeds_mps must be sequences of the same length")
-        for name, values in (("dist_m", dist), ("speed_mps", vs)):
-            if not np.all(values >= 0):  # also catches NaN
-                check_range(name, float(values[~(values >= 0)][0]), 0, None)
-        n, m = len(vs), len(self._speeds)
-        if not n:
-            return []
-        vs_c = np.clip(vs, lim.v_min_mps, lim.v_cap_mps)
-        # each row: the grid speeds with vs_c inserted in order (a duplicate of a grid speed is dropped)
-        at = np.searchsorted(self._speeds, vs_c)
-        dup = self._speeds[np.minimum(at, m - 1)] == vs_c
-        j = np.arange(m + 1)[None, :]
-        pos = at[:, None]
-        take = np.where(j < pos, j, np.where(j == pos, m, j - 1))
-        extra = take == m
-        row_start = (m + 1) * np.arange(n)[:, None]
-        flat_take = take + row_start  # take's entries as indices into a row-major (n, m + 1) array
-
-        def row_values(grid_values: np.ndarray, own: np.ndarray) -> np.ndarray:
-            values = np.empty((n, m + 1))
-            values[:, :m], values[:, m] = grid_values, own
-            return values.ravel()[flat_take]
-
-        speeds = row_values(self._speeds, vs_c)
-        ve, col = lim.v_end_mps, vs[:, None]
-        up1 = speeds >= col
-        t1 = (speeds - col) / np.where(up1, lim.accel_mps2, -lim.decel_mps2)
-        s1 = 0.5 * (col + speeds) * t1
-        up3 = ve >= speeds
-        t3 = (ve - speeds) / np.where(up3, lim.accel_mps2, -lim.decel_mps2)
-        s3 = 0.5 * (speeds + ve) * t3
-        s2 = dist[:, None] - s1 - s3
-        ok = s2 >= -1e-9
-        ok &= ~(extra & dup[:, None])
-        counts = ok.sum(axis=1)
-        # too close to change speed fully (no row option fits): ramp towards V0 for the distance left
-        close = np.flatnonzero(counts == 0)
-        up_c = ve >= vs[close]
-        accel_c = np.where(up_c, lim.accel_mps2, -lim.decel_mps2)
-        v_arrive = np.sqrt(np.maximum(vs[close] ** 2 + 2.0 * accel_c * dist[close], 0.0))
-        g, rate_c = self._g_and_cruise(np.concatenate([vs, vs_c, v_arrive]), vs_c)
-        g_vs, g_vsc, g_arrive = g[:, :n], g[:, n : 2 * n], g[:, 2 * n :]
-        g_up = row_values(self._g_speeds[0], g_vsc[0])
-        g_down = row_values(self._g_speeds[1], g_vsc[1])
-        cruise = row_values(self._cruise_rate, rate_c)
-        f1 = np.where(up1, g_up - g_vs[0][:, None], g_down - g_vs[1][:, None])
-        f3 = np.where(up3, self._g_end[0] - g_up, self._g_end[1] - g_down)
-        t2 = np.maximum(s2, 0.0) / speeds
-        duration = t1 + t2 + t3
-        fuel = f1 + f3 + t2 * cruise / 1000.0
-        order = np.argsort(np.where(ok, duration, np.inf), axis=1, kind="stable") + row_start
-        d_sorted = duration.ravel()[order]
-        f_sorted = fuel.ravel()[order]
-        v_sorted = speeds.ravel()[order]
-        # ve is on the grid: each row's baseline is that grid column (moved by vs_c if inserted before it)
-        base = self._base + (at <= self._base)
-        out: list[ArrivalTable | None] = [
-            ArrivalTable(
-                duration_s=d_sorted[i, : counts[i]],
-                fuel_g=f_sorted[i, : counts[i]],
-                cruise_speed_mps=v_sorted[i, : counts[i]],
-                baseline_duration_s=float(duration[i, base[i]]),
-                baseline_fuel_g=float(fuel[i, base[i]]),
-            )
-            if counts[i]
-            else None
-            for i in range(n)
-        ]
-        for c, i in enumerate(close):
-            out[i] = self._single_option(
-                float(dist[i]),
-                float(vs[i]),
-                float(accel_c[c]),
-                float(v_arrive[c]),
-                g_vs[:, i],
-                g_arrive[:, c],
-            )
-        return out  # type: ignore[return-value]
+        return family_tables((self,), dists_m, speeds_mps)[0]
 
     @staticmethod
     def _single_option(
@@ -198,3 +117,168 @@ class ArrivalTabulator:
             baseline_duration_s=float(duration),
             baseline_fuel_g=fuel,
         )
+
+
+def _same_grid(tabulators: Sequence[ArrivalTabulator]) -> bool:
+    """Whether the tabulators differ at most in their deceleration (then their rows stack)."""
+    first = tabulators[0]
+    lim = first.limits
+    return all(
+        t.limits.accel_mps2 == lim.accel_mps2
+        and t.limits.v_end_mps == lim.v_end_mps
+        and t.limits.v_min_mps == lim.v_min_mps
+        and t.limits.v_cap_mps == lim.v_cap_mps
+        and t.fuel_model is first.fuel_model
+        and np.array_equal(t._speeds, first._speeds)
+        and np.array_equal(t._knots, first._knots)
+        and np.array_equal(t._cruise_rate, first._cruise_rate)
+        for t in tabulators[1:]
+    )
+
+
+def family_tables(
+    tabulators: Sequence[ArrivalTabulator], dists_m: Sequence[float], speeds_mps: Sequence[float]
+) -> list[list[ArrivalTable]]:
+    """The arrival tables of several vehicles under each tabulator (one list per tabulator), all
+    computed together: the rows of every tabulator in one pass and one call of the fuel model.
+
+    Each table equals ``tabulator.tables(dists_m, speeds_mps)``'s to the bit: every row is computed
+    by the same elementwise operations, with its own tabulator's deceleration and integrals.
+    Tabulators that differ in more than their deceleration are tabulated one by one.
+    """
+    tabs = tuple(tabulators)
+    if len(tabs) > 1 and not _same_grid(tabs):
+        return [family_tables((t,), dists_m, speeds_mps)[0] for t in tabs]
+    first = tabs[0]
+    lim = first.limits
+    dist1 = np.asarray(dists_m, dtype=float)
+    vs1 = np.asarray(speeds_mps, dtype=float)
+    if dist1.shape != vs1.shape or dist1.ndim != 1:
+        raise ValueError("dists_m and speeds_mps must be sequences of the same length")
+    for name, values in (("dist_m", dist1), ("speed_mps", vs1)):
+        if not np.all(values >= 0):  # also catches NaN
+            check_range(name, float(values[~(values >= 0)][0]), 0, None)
+    n1, m, nt = len(vs1), len(first._speeds), len(tabs)
+    if not n1:
+        return [[] for _ in tabs]
+    # rows of tabulator q are q·n1 .. (q+1)·n1 - 1, one per vehicle
+    n = n1 * nt
+    dist, vs = np.tile(dist1, nt), np.tile(vs1, nt)
+    decel = np.repeat([-t.limits.decel_mps2 for t in tabs], n1)
+    vs_c1 = np.clip(vs1, lim.v_min_mps, lim.v_cap_mps)
+    vs_c = np.tile(vs_c1, nt)
+    # each row: the grid speeds with vs_c inserted in order (a duplicate of a grid speed is dropped)
+    at = np.searchsorted(first._speeds, vs_c)
+    dup = first._speeds[np.minimum(at, m - 1)] == vs_c
+    j = np.arange(m + 1)[None, :]
+    pos = at[:, None]
+    take = np.where(j < pos, j, np.where(j == pos, m, j - 1))
+    extra = take == m
+    row_start = (m + 1) * np.arange(n)[:, None]
+    flat_take = take + row_start  # take's entries as indices into a row-major (n, m + 1) array
+
+    def row_values(grid_values: np.ndarray, own: np.ndarray) -> np.ndarray:
+        """``grid_values`` ((nt, m): one grid row per tabulator) with each row's ``own`` inserted."""
+        values = np.empty((nt, n1, m + 1))
+        values[:, :, :m] = grid_values[:, None, :]
+        values.reshape(n, m + 1)[:, m] = own
+        return values.ravel()[flat_take]
+
+    speeds = row_values(np.broadcast_to(first._speeds, (nt, m)), vs_c)
+    ve, col = lim.v_end_mps, vs[:, None]
+    dcol = decel[:, None]
+    up1 = speeds >= col
+    t1 = (speeds - col) / np.where(up1, lim.accel_mps2, dcol)
+    s1 = 0.5 * (col + speeds) * t1
+    up3 = ve >= speeds
+    t3 = (ve - speeds) / np.where(up3, lim.accel_mps2, dcol)
+    s3 = 0.5 * (speeds + ve) * t3
+    s2 = dist[:, None] - s1 - s3
+    ok = s2 >= -1e-9
+    ok &= ~(extra & dup[:, None])
+    counts = ok.sum(axis=1)
+    # too close to change speed fully (no row option fits): ramp towards V0 for the distance left
+    close = np.flatnonzero(counts == 0)
+    up_c = ve >= vs[close]
+    accel_c = np.where(up_c, lim.accel_mps2, decel[close])
+    v_arrive = np.sqrt(np.maximum(vs[close] ** 2 + 2.0 * accel_c * dist[close], 0.0))
+    # G_a at each tabulator's points, with one call of the fuel model for all of them
+    parts = []
+    for q, t in enumerate(tabs):
+        mine = (close >= q * n1) & (close < (q + 1) * n1)
+        parts.append(_GPoints(t, np.concatenate([vs1, vs_c1, v_arrive[mine]]), vs_c1 if q == 0 else None))
+    flat_v = np.concatenate([p.flat_v for p in parts] + [parts[0].cruise])
+    flat_a = np.concatenate([p.flat_a for p in parts] + [np.zeros(len(parts[0].cruise))])
+    rate = np.asarray(first.fuel_model.cost_rate_milli_s(flat_v, flat_a), dtype=float)  # type: ignore[attr-defined]
+    g_vs = np.empty((2, n))
+    g_vsc = np.empty((2, n))
+    g_arrive = np.empty((2, len(close)))
+    done, at_close = 0, 0
+    for q, p in enumerate(parts):
+        g = p.g(rate[done : done + p.size])
+        done += p.size
+        rows = slice(q * n1, (q + 1) * n1)
+        g_vs[:, rows], g_vsc[:, rows] = g[:, :n1], g[:, n1 : 2 * n1]
+        k = g.shape[1] - 2 * n1
+        g_arrive[:, at_close : at_close + k] = g[:, 2 * n1 :]
+        at_close += k
+    rate_c = np.tile(rate[done:], nt)
+    g_up = row_values(np.stack([t._g_speeds[0] for t in tabs]), g_vsc[0])
+    g_down = row_values(np.stack([t._g_speeds[1] for t in tabs]), g_vsc[1])
+    cruise = row_values(np.broadcast_to(first._cruise_rate, (nt, m)), rate_c)
+    g_end = np.repeat(np.stack([t._g_end for t in tabs], axis=1), n1, axis=1)[:, :, None]
+    f1 = np.where(up1, g_up - g_vs[0][:, None], g_down - g_vs[1][:, None])
+    f3 = np.where(up3, g_end[0] - g_up, g_end[1] - g_down)
+    t2 = np.maximum(s2, 0.0) / speeds
+    duration = t1 + t2 + t3
+    fuel = f1 + f3 + t2 * cruise / 1000.0
+    order = np.argsort(np.where(ok, duration, np.inf), axis=1, kind="stable") + row_start
+    d_sorted = duration.ravel()[order]
+    f_sorted = fuel.ravel()[order]
+    v_sorted = speeds.ravel()[order]
+    # ve is on the grid: each row's baseline is that grid column (moved by vs_c if inserted before it)
+    base = first._base + (at <= first._base)
+    out: list[ArrivalTable | None] = [
+        ArrivalTable(
+            duration_s=d_sorted[i, : counts[i]],
+            fuel_g=f_sorted[i, : counts[i]],
+            cruise_speed_mps=v_sorted[i, : counts[i]],
+            baseline_duration_s=float(duration[i, base[i]]),
+            baseline_fuel_g=float(fuel[i, base[i]]),
+        )
+        if counts[i]
+        else None
+        for i in range(n)
+    ]
+    for c, i in enumerate(close):
+        out[i] = ArrivalTabulator._single_option(
+            float(dist[i]),
+            float(vs[i]),
+            float(accel_c[c]),
+            float(v_arrive[c]),
+            g_vs[:, i],
+            g_arrive[:, c],
+        )
+    return [out[q * n1 : (q + 1) * n1] for q in range(nt)]  # type: ignore[misc]
+
+
+class _GPoints:
+    """The Gauss-Legendre points of G_a at ``points`` under one tabulator (``_g_and_cruise``'s)."""
+
+    def __init__(self, tab: ArrivalTabulator, points: np.ndarray, cruise: np.ndarray | None) -> None:
+        self.tab = tab
+        k = tab._nearest_knot(points)
+        self.k = k
+        v_from = np.broadcast_to(tab._knots[k], (2, len(points)))
+        self.accel = np.broadcast_to(tab._accels[:, None], v_from.shape)
+        self.half = 0.5 * (points - v_from)
+        v = v_from[..., None] + self.half[..., None] * (_GL_NODES + 1.0)
+        self.shape = v.shape
+        self.flat_v = np.maximum(v, 0.0).ravel()
+        self.flat_a = np.broadcast_to(self.accel[..., None], v.shape).ravel()
+        self.size = v.size
+        self.cruise = np.empty(0) if cruise is None else cruise
+
+    def g(self, rate: np.ndarray) -> np.ndarray:
+        rest = self.half / self.accel * np.sum(_GL_WEIGHTS * rate.reshape(self.shape), axis=-1) / 1000.0
+        return self.tab._g_knots[:, self.k] + rest

@@ -29,7 +29,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from platoonopt.controllers.arrivals import ArrivalTabulator
+from platoonopt.controllers.arrivals import ArrivalTabulator, family_tables
 from platoonopt.controllers.base import ControlContext, Observation, VehicleState
 from platoonopt.controllers.maneuver import ArrivalTable, envelope
 from platoonopt.controllers.pairing import (
@@ -109,7 +109,7 @@ def pairing_vehicles(
     ranked = ranked_vehicles(zone, anchor, ctx, jid, now_s, routes, detected, joined)
     dists = [max(s.dist_to_junction_m, 0.0) for s in zone]
     speeds = [min(max(s.speed_mps, 0.0), ctx.v_cap_mps) for s in zone]
-    families = [tab.tables(dists, speeds) for tab in tabulators]
+    families = family_tables(tabulators, dists, speeds)
     tables = {s.vehicle_id: envelope(*(f[i] for f in families)) for i, s in enumerate(zone)}
     vehicles = [v if v.passed_at_s is not None else replace(v, table=tables[v.vehicle_id]) for v in ranked]
     return vehicles, tables

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from platoonopt.controllers.downstream import late_member_cost_g, platoon_saving_g, shared_after_junction_m
+from platoonopt.controllers.downstream import late_member_cost_g, platoon_saving_g
 from platoonopt.controllers.maneuver import ArrivalTable
 from platoonopt.controllers.pairing_dp import InfeasiblePairing, solve_grid
 from platoonopt.controllers.pairing_settings import PairingSettings
@@ -173,33 +173,50 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
     single = np.full((n, g), np.inf)
     lead = np.full((n, g), np.inf)
     member = np.full((n, g), np.inf)
+    rel = times - now_s  # non-decreasing: each window below is a slice of it
     for i, v in enumerate(ordered):
         if v.passed_at_s is not None:
             single[i, 0] = lead[i, 0] = 0.0
             continue
-        rel = times - now_s
-        member[i] = v.table.delta_fuel_g(rel, tol_s=step / 2)
+        _member_row(v.table, rel, step / 2, member[i])
         base = int(np.argmin(np.abs(rel - v.table.baseline_duration_s)))
         single[i, base] = 0.0
-        lead[i] = np.where(rel >= v.table.baseline_duration_s - step / 2, member[i], np.inf)
+        # lead: the member row from the first time no earlier than the baseline (less half a step)
+        first = int(np.searchsorted(rel, v.table.baseline_duration_s - step / 2, side="left"))
+        lead[i, first:] = member[i, first:]
     follow = np.zeros(n)
     bonus = np.zeros(n)
     earliest = np.array([v.passed_at_s if v.table is None else now_s + v.table.earliest_s for v in ordered])
+    shared_m = [0.0] * n
+    late_rows: list[int] = []
+    late_f1: list[float] = []
+    late_credited: list[float] = []
     for i in range(1, n):
-        shared = shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
+        shared = shared_m[i] = settings.shared_after_junction_m(
+            ordered[i - 1].route_edges, ordered[i].route_edges
+        )
         credited = max(shared - ordered[i].credited_m, 0.0) if ordered[i].credited_m > 0 else shared
         follow[i] = platoon_saving_g(credited, settings) + settings.join_cost_g + settings.member_margin_g
         if shared <= 0:  # no common road after the junction: i cannot platoon behind i - 1
             member[i] = np.inf
             continue
         if settings.late_join_s > 0 and ordered[i].table is not None:
-            f1_earliest = float(ordered[i].table.delta_fuel_g(ordered[i].table.earliest_s))
-            late = late_member_cost_g(earliest[i] - times, f1_earliest, credited, settings)
-            late[times >= earliest[i] - step / 2] = np.inf
-            member[i] = np.minimum(member[i], late)
+            late_rows.append(i)
+            late_f1.append(_delta_f1_earliest_g(ordered[i].table))
+            late_credited.append(credited)
         if ordered[i].committed_to is not None and ordered[i].committed_to == ordered[i - 1].vehicle_id:
             bonus[i] = settings.keep_bonus_g
             follow[i] -= settings.keep_bonus_g
+    if late_rows:  # every late member's chase priced at once (elementwise, as row by row)
+        rows = np.array(late_rows)
+        late = late_member_cost_g(
+            earliest[rows, None] - times,
+            np.array(late_f1)[:, None],  # type: ignore[arg-type]
+            np.array(late_credited)[:, None],  # type: ignore[arg-type]
+            settings,
+        )
+        late[times >= earliest[rows, None] - step / 2] = np.inf
+        member[rows] = np.minimum(member[rows], late)
     if settings.value_of_time_g_per_s > 0:  # price each second of delay against the uncoordinated arrival
         for i, v in enumerate(ordered):
             if v.table is not None:
@@ -213,10 +230,6 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         lead[i] *= weight[i]
     first_follow = None
     if settings.lead_saving_g_per_m or settings.member_margin_g:
-        shared_m = [0.0] + [
-            shared_after_junction_m(ordered[i - 1].route_edges, ordered[i].route_edges, settings)
-            for i in range(1, n)
-        ]
         # a platoon's first follower also earns its leader's saving and carries no member margin
         first_follow = follow - settings.lead_saving_g_per_m * np.asarray(shared_m) - settings.member_margin_g
     return PairingGrid(
@@ -234,6 +247,31 @@ def build_grid(now_s: float, vehicles: Sequence[PairingVehicle], settings: Pairi
         first_follow,
         weight if (weight > 1).any() else None,
     )
+
+
+def _member_row(table: ArrivalTable, rel_s: np.ndarray, tol_s: float, out: np.ndarray) -> None:
+    """``out`` (all +inf) set to ``table.delta_fuel_g(rel_s, tol_s)`` inside the widened window.
+
+    ``rel_s`` is non-decreasing, so the window is one slice of it; ``np.interp`` prices each point
+    on its own, so the slice's values are those of the whole row.
+    """
+    lo = int(np.searchsorted(rel_s, table.earliest_s - tol_s - 1e-12, side="left"))
+    hi = int(np.searchsorted(rel_s, table.latest_s + tol_s + 1e-12, side="right"))
+    if lo >= hi:
+        return
+    if len(table.duration_s) == 1:
+        out[lo:hi] = float(table.fuel_g[0]) - table.baseline_fuel_g
+    else:
+        np.subtract(
+            np.interp(rel_s[lo:hi], table.duration_s, table.fuel_g), table.baseline_fuel_g, out=out[lo:hi]
+        )
+
+
+def _delta_f1_earliest_g(table: ArrivalTable) -> float:
+    """``table.delta_fuel_g(table.earliest_s)``: the first fuel where the first duration is distinct."""
+    if len(table.duration_s) == 1 or table.duration_s[1] > table.duration_s[0]:
+        return float(table.fuel_g[0] - table.baseline_fuel_g)
+    return float(table.delta_fuel_g(table.earliest_s))
 
 
 def solve_pairing(

@@ -5,11 +5,13 @@ of time, and the network pairing's cascade horizon.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
+from platoonopt.controllers.downstream import shared_after_junction_m
 from platoonopt.errors import ConfigError, check_range
 
 
@@ -136,6 +138,19 @@ class PairingSettings:
             value_of_time_g_per_s,
             member_margin_g=member_margin_g,
         )
+
+    @cached_property
+    def _shared_m(self) -> dict[tuple[tuple[str, ...], tuple[str, ...]], float]:
+        return {}
+
+    def shared_after_junction_m(self, leader_route: Sequence[str], route: Sequence[str]) -> float:
+        """:func:`~platoonopt.controllers.downstream.shared_after_junction_m` of two routes under these
+        settings, computed once per pair of routes."""
+        key = (tuple(leader_route), tuple(route))
+        shared = self._shared_m.get(key)
+        if shared is None:
+            shared = self._shared_m[key] = shared_after_junction_m(leader_route, route, self)
+        return shared
 
     @property
     def member_saving_g_per_m(self) -> float:
