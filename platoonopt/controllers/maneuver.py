@@ -117,6 +117,13 @@ class ArrivalTable:
             fuel = np.interp(d, self.duration_s, self.fuel_g)
         return np.where(inside, fuel - self.baseline_fuel_g, np.inf)
 
+    def window(self, durations_s: np.ndarray, tol_s: float = 0.0) -> tuple[int, int]:
+        """The slice of sorted ``durations_s`` inside the window widened by ``tol_s``, where
+        :meth:`delta_fuel_g` is finite."""
+        lo = int(np.searchsorted(durations_s, self.earliest_s - tol_s - 1e-12, side="left"))
+        hi = int(np.searchsorted(durations_s, self.latest_s + tol_s + 1e-12, side="right"))
+        return lo, max(lo, hi)
+
     def cruise_speed_for(self, duration_s: float) -> float:
         """The cruise speed of the maneuver that arrives after ``duration_s`` (clipped to the window)."""
         if len(self.duration_s) == 1:
@@ -201,16 +208,26 @@ def envelope(*tables: ArrivalTable) -> ArrivalTable:
     np.not_equal(merged[1:], merged[:-1], out=distinct[1:])
     durations = merged[distinct]
     fuel = speed = None
+    m = len(durations)
     for t in tables:
-        f = t.delta_fuel_g(durations) + t.baseline_fuel_g
+        # t's window is one slice of the sorted durations: price (and look up speeds) only there
+        lo, hi = t.window(durations)
+        f = np.full(m, np.inf)
+        inside = durations[lo:hi]
+        if len(t.duration_s) == 1:
+            f[lo:hi] = float(t.fuel_g[0]) - t.baseline_fuel_g
+        else:
+            f[lo:hi] = np.interp(inside, t.duration_s, t.fuel_g) - t.baseline_fuel_g
+        f += t.baseline_fuel_g  # as delta_fuel_g(durations) + baseline_fuel_g
+        v = np.zeros(m)
+        v[lo:hi] = np.interp(inside, t.duration_s, t.cruise_speed_mps)
         if fuel is None:  # nothing to beat yet: the first table wherever it is finite
-            better = np.isfinite(f)
             fuel = f
-            speed = np.where(better, np.interp(durations, t.duration_s, t.cruise_speed_mps), 0.0)
+            speed = np.where(np.isfinite(f), v, 0.0)
             continue
-        better = f < fuel
+        better = f < fuel  # never outside t's window, where f is +inf
         fuel = np.where(better, f, fuel)
-        speed = np.where(better, np.interp(durations, t.duration_s, t.cruise_speed_mps), speed)
+        speed = np.where(better, v, speed)
     keep = np.isfinite(fuel)
     base = tables[0]
     return ArrivalTable(

@@ -255,8 +255,7 @@ def _member_row(table: ArrivalTable, rel_s: np.ndarray, tol_s: float, out: np.nd
     ``rel_s`` is non-decreasing, so the window is one slice of it; ``np.interp`` prices each point
     on its own, so the slice's values are those of the whole row.
     """
-    lo = int(np.searchsorted(rel_s, table.earliest_s - tol_s - 1e-12, side="left"))
-    hi = int(np.searchsorted(rel_s, table.latest_s + tol_s + 1e-12, side="right"))
+    lo, hi = table.window(rel_s, tol_s)
     if lo >= hi:
         return
     if len(table.duration_s) == 1:
