@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -106,13 +106,11 @@ def pairing_vehicles(
     joined: Mapping[str, str],
 ) -> tuple[list[PairingVehicle], dict[str, ArrivalTable]]:
     """The pairing's vehicles (the last one past the junction first, as anchor) and their tables."""
-    ranked = ranked_vehicles(zone, anchor, ctx, jid, now_s, routes, detected, joined)
     dists = [max(s.dist_to_junction_m, 0.0) for s in zone]
     speeds = [min(max(s.speed_mps, 0.0), ctx.v_cap_mps) for s in zone]
     families = family_tables(tabulators, dists, speeds)
     tables = {s.vehicle_id: envelope(*(f[i] for f in families)) for i, s in enumerate(zone)}
-    vehicles = [v if v.passed_at_s is not None else replace(v, table=tables[v.vehicle_id]) for v in ranked]
-    return vehicles, tables
+    return ranked_vehicles(zone, anchor, ctx, jid, now_s, routes, detected, joined, tables), tables
 
 
 def ranked_vehicles(
@@ -124,13 +122,14 @@ def ranked_vehicles(
     routes: Mapping[str, tuple[str, ...]],
     detected: Mapping[str, float],
     joined: Mapping[str, str],
+    tables: Mapping[str, ArrivalTable] | None = None,
 ) -> list[PairingVehicle]:
-    """The pairing's vehicles without their arrival tables: routes, links and FIFO ranks."""
+    """The pairing's vehicles: routes, links and FIFO ranks, with their arrival tables if given."""
     d1_m = ctx.junction(jid).d1_m
     vehicles = [
         PairingVehicle(
             s.vehicle_id,
-            None,
+            None if tables is None else tables[s.vehicle_id],
             routes.get(s.vehicle_id, ()),
             committed_to=joined.get(s.vehicle_id),
             order_s=detected.get(s.vehicle_id, now_s - (d1_m - s.dist_to_junction_m) / ctx.v0_mps),

@@ -80,8 +80,8 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
         finite = np.isfinite(grid.member[i])
         if alone:
             finite |= np.isfinite(grid.single[i])
-        where = np.flatnonzero(finite)
-        a, b = (int(where[0]), int(where[-1]) + 1) if len(where) else (0, 0)
+        a = int(finite.argmax())  # the first and one past the last finite time (0, 0: none)
+        a, b = (a, g - int(finite[::-1].argmax())) if finite[a] else (0, 0)
         if lo < hi:
             # every open block grows by vehicle i, behind its previous last member and that one's tail
             grow = open_[lo:hi] & (used[lo:hi] + w[i] <= room[lo:hi])
