@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from platoonopt.controllers.arrivals import ArrivalTabulator
+from platoonopt.controllers.arrivals import ArrivalTabulator, family_tables
 from platoonopt.controllers.maneuver import ManeuverLimits, arrival_table
 from platoonopt.errors import ConfigError
 from platoonopt.fuel import FuelModel
@@ -46,3 +46,29 @@ def test_empty_zone_and_bad_inputs() -> None:
         tab.tables([100.0, -1.0], [V0, V0])
     with pytest.raises(ConfigError, match="speed_mps"):
         tab.tables([100.0], [float("nan")])
+
+
+def _same(a, b) -> None:
+    """Two arrival tables equal to the bit."""
+    for name in ("duration_s", "fuel_g", "cruise_speed_mps"):
+        assert getattr(a, name).tobytes() == getattr(b, name).tobytes()
+    assert (a.baseline_duration_s, a.baseline_fuel_g) == (b.baseline_duration_s, b.baseline_fuel_g)
+
+
+def test_family_tables_equal_each_tabulators_tables_to_the_bit() -> None:
+    fuel = FuelModel.from_sumo("HBEFA3/HDV_D_EU6")
+    tabs = [ArrivalTabulator(ManeuverLimits(V_MIN, V_CAP, 0.45, d, V0), fuel) for d in (0.06, 0.9)]
+    rng = np.random.default_rng(3)
+    dists = list(np.concatenate([rng.uniform(0, 1100, 25), [0.0, 3.0, 40.0]]))
+    speeds = list(np.concatenate([rng.uniform(0, V_CAP, 25), [V0, V_CAP, 2.0]]))
+    speeds[::4] = [V0] * len(speeds[::4])
+    together = family_tables(tabs, dists, speeds)
+    for tab, tables in zip(tabs, together, strict=True):
+        for got, ref in zip(tables, tab.tables(dists, speeds), strict=True):
+            _same(got, ref)
+    other = ArrivalTabulator(ManeuverLimits(V_MIN, V_CAP, 0.3, 0.9, V0), fuel)  # another acceleration
+    for got, ref in zip(
+        family_tables([tabs[0], other], dists, speeds)[1], other.tables(dists, speeds), strict=True
+    ):
+        _same(got, ref)
+    assert family_tables(tabs, [], []) == [[], []]
