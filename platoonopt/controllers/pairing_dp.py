@@ -105,11 +105,13 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
             valid = (pos + a, pos + b)
             if a < b:
                 block_k = block_buf[rows, pos + a : pos + b]
-                follow = np.full(hi - lo, grid.follow[i])
-                if grid.first_follow is not None:  # a first follower also earns its leader's saving
-                    follow[(ks[rows] == 1) & (room[rows] == max_platoon_size)] = grid.first_follow[i]
                 block_k += grid.member[i, a:b]
-                block_k += follow[:, None]
+                if grid.first_follow is not None:  # a first follower also earns its leader's saving
+                    follow = np.full(hi - lo, grid.follow[i])
+                    follow[(ks[rows] == 1) & (room[rows] == max_platoon_size)] = grid.first_follow[i]
+                    block_k += follow[:, None]
+                else:
+                    block_k += grid.follow[i]
                 block_cost = avail_buf[rows, pos + a : pos + b] + block_k
                 # candidates for best[i + 1]: the blocks ending at i (earliest leader first), then i alone
                 pick = np.argmin(block_cost, axis=0)
@@ -118,10 +120,10 @@ def solve_grid(grid: PairingGrid, max_platoon_size: int) -> list[tuple[int, int,
                 value = np.where(use_block, block_value, value)
                 k = np.where(use_block, ks[lo + pick], 0)
                 off = np.where(use_block, offs[lo + pick], 0)
-        found = np.isfinite(value)
+        # size and leader of the best block ending at i (read back only where ``best`` is finite)
         best[i + 1, a:b] = value
-        size_at[i + 1, a:b] = np.where(found, k + 1, 0)
-        lead_at[i + 1, a:b] = np.where(found, cols[a:b] - off, 0)
+        size_at[i + 1, a:b] = k + 1
+        lead_at[i + 1, a:b] = cols[a:b] - off
         # i opens a block of its own (led by i), if it may have followers
         cap = max_platoon_size - int(grid.ahead[i])
         if cap >= w[i] + 1:
