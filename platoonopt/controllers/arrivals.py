@@ -132,6 +132,7 @@ def _same_grid(tabulators: Sequence[ArrivalTabulator]) -> bool:
         and np.array_equal(t._speeds, first._speeds)
         and np.array_equal(t._knots, first._knots)
         and np.array_equal(t._cruise_rate, first._cruise_rate)
+        and np.array_equal(t._g_knots[0], first._g_knots[0])
         for t in tabulators[1:]
     )
 
@@ -202,26 +203,32 @@ def family_tables(
     up_c = ve >= vs[close]
     accel_c = np.where(up_c, lim.accel_mps2, decel[close])
     v_arrive = np.sqrt(np.maximum(vs[close] ** 2 + 2.0 * accel_c * dist[close], 0.0))
-    # G_a at each tabulator's points, with one call of the fuel model for all of them
-    parts = []
-    for q, t in enumerate(tabs):
-        mine = (close >= q * n1) & (close < (q + 1) * n1)
-        parts.append(_GPoints(t, np.concatenate([vs1, vs_c1, v_arrive[mine]]), vs_c1 if q == 0 else None))
-    flat_v = np.concatenate([p.flat_v for p in parts] + [parts[0].cruise])
-    flat_a = np.concatenate([p.flat_a for p in parts] + [np.zeros(len(parts[0].cruise))])
+    # G_a at every distinct point, up (shared by the tabulators) and down (each its own), with one
+    # call of the fuel model for all of them and the cruise rates; each value is computed as
+    # _g_and_cruise computes it
+    points = np.concatenate([vs1, vs_c1, v_arrive])
+    uniq, inv = np.unique(points, return_inverse=True)
+    k = first._nearest_knot(uniq)
+    v_from = first._knots[k]
+    half = 0.5 * (uniq - v_from)
+    v = v_from[:, None] + half[:, None] * (_GL_NODES + 1.0)
+    accels = np.array([lim.accel_mps2] + [-t.limits.decel_mps2 for t in tabs])
+    n_gl = v.size
+    flat_v = np.concatenate([np.tile(np.maximum(v, 0.0).ravel(), nt + 1), vs_c1])
+    flat_a = np.concatenate([np.repeat(accels, n_gl), np.zeros(n1)])
     rate = np.asarray(first.fuel_model.cost_rate_milli_s(flat_v, flat_a), dtype=float)  # type: ignore[attr-defined]
-    g_vs = np.empty((2, n))
-    g_vsc = np.empty((2, n))
-    g_arrive = np.empty((2, len(close)))
-    done, at_close = 0, 0
-    for q, p in enumerate(parts):
-        g = p.g(rate[done : done + p.size])
-        done += p.size
-        rows = slice(q * n1, (q + 1) * n1)
-        g_vs[:, rows], g_vsc[:, rows] = g[:, :n1], g[:, n1 : 2 * n1]
-        k = g.shape[1] - 2 * n1
-        g_arrive[:, at_close : at_close + k] = g[:, 2 * n1 :]
-        at_close += k
+    sums = np.sum(_GL_WEIGHTS * rate[: (nt + 1) * n_gl].reshape(nt + 1, *v.shape), axis=-1)
+    rest = half / accels[:, None] * sums / 1000.0
+    knots_g = np.stack([first._g_knots[0]] + [t._g_knots[1] for t in tabs])
+    g_all = knots_g[:, k] + rest  # row 0: up; row 1 + q: down with tabulator q
+    row = np.repeat(np.arange(nt), n1)
+    g_vs = np.stack([g_all[0, inv[:n1]][np.arange(n) % n1], g_all[1 + row, inv[np.arange(n) % n1]]])
+    g_vsc = np.stack(
+        [g_all[0, inv[n1 : 2 * n1]][np.arange(n) % n1], g_all[1 + row, inv[n1 + np.arange(n) % n1]]]
+    )
+    at_arrive = inv[2 * n1 :]
+    g_arrive = np.stack([g_all[0, at_arrive], g_all[1 + close // n1, at_arrive]])
+    done = (nt + 1) * n_gl
     rate_c = np.tile(rate[done:], nt)
     g_up = row_values(np.stack([t._g_speeds[0] for t in tabs]), g_vsc[0])
     g_down = row_values(np.stack([t._g_speeds[1] for t in tabs]), g_vsc[1])
@@ -260,25 +267,3 @@ def family_tables(
             g_arrive[:, c],
         )
     return [out[q * n1 : (q + 1) * n1] for q in range(nt)]  # type: ignore[misc]
-
-
-class _GPoints:
-    """The Gauss-Legendre points of G_a at ``points`` under one tabulator (``_g_and_cruise``'s)."""
-
-    def __init__(self, tab: ArrivalTabulator, points: np.ndarray, cruise: np.ndarray | None) -> None:
-        self.tab = tab
-        k = tab._nearest_knot(points)
-        self.k = k
-        v_from = np.broadcast_to(tab._knots[k], (2, len(points)))
-        self.accel = np.broadcast_to(tab._accels[:, None], v_from.shape)
-        self.half = 0.5 * (points - v_from)
-        v = v_from[..., None] + self.half[..., None] * (_GL_NODES + 1.0)
-        self.shape = v.shape
-        self.flat_v = np.maximum(v, 0.0).ravel()
-        self.flat_a = np.broadcast_to(self.accel[..., None], v.shape).ravel()
-        self.size = v.size
-        self.cruise = np.empty(0) if cruise is None else cruise
-
-    def g(self, rate: np.ndarray) -> np.ndarray:
-        rest = self.half / self.accel * np.sum(_GL_WEIGHTS * rate.reshape(self.shape), axis=-1) / 1000.0
-        return self.tab._g_knots[:, self.k] + rest

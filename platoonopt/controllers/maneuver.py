@@ -208,26 +208,16 @@ def envelope(*tables: ArrivalTable) -> ArrivalTable:
     np.not_equal(merged[1:], merged[:-1], out=distinct[1:])
     durations = merged[distinct]
     fuel = speed = None
-    m = len(durations)
     for t in tables:
-        # t's window is one slice of the sorted durations: price (and look up speeds) only there
-        lo, hi = t.window(durations)
-        f = np.full(m, np.inf)
-        inside = durations[lo:hi]
-        if len(t.duration_s) == 1:
-            f[lo:hi] = float(t.fuel_g[0]) - t.baseline_fuel_g
-        else:
-            f[lo:hi] = np.interp(inside, t.duration_s, t.fuel_g) - t.baseline_fuel_g
-        f += t.baseline_fuel_g  # as delta_fuel_g(durations) + baseline_fuel_g
-        v = np.zeros(m)
-        v[lo:hi] = np.interp(inside, t.duration_s, t.cruise_speed_mps)
+        f = t.delta_fuel_g(durations) + t.baseline_fuel_g
         if fuel is None:  # nothing to beat yet: the first table wherever it is finite
+            better = np.isfinite(f)
             fuel = f
-            speed = np.where(np.isfinite(f), v, 0.0)
+            speed = np.where(better, np.interp(durations, t.duration_s, t.cruise_speed_mps), 0.0)
             continue
-        better = f < fuel  # never outside t's window, where f is +inf
+        better = f < fuel
         fuel = np.where(better, f, fuel)
-        speed = np.where(better, v, speed)
+        speed = np.where(better, np.interp(durations, t.duration_s, t.cruise_speed_mps), speed)
     keep = np.isfinite(fuel)
     base = tables[0]
     return ArrivalTable(
