@@ -44,6 +44,10 @@ class Links(dict[str, str]):
         self._obs = obs
         self._fresh = set()
 
+    def __reduce__(self) -> tuple:
+        """Copies and pickles hold the links only: every entry is taken afresh in the next period."""
+        return (Links, (), None, None, iter(dict.items(self)))
+
     def _take(self, vid: str) -> None:
         if vid in self._fresh:
             return

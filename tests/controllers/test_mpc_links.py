@@ -38,3 +38,14 @@ def test_links_follow_the_executor_where_read() -> None:
     assert isinstance(out[-1], LeavePlatoon) and "b" not in ledger.joined
     ledger.forget("b")
     assert ledger.joined.pop("gone", None) is None
+
+
+def test_links_copy_without_the_observation() -> None:
+    import copy
+    import pickle
+
+    ledger = CommandLedger(None)
+    ledger.sync(_obs(0.0, {"a": None, "b": None}))
+    ledger.set_membership("b", "a", "J", [])
+    for twin in (copy.deepcopy(ledger.joined), pickle.loads(pickle.dumps(ledger.joined))):
+        assert dict(twin) == {"b": "a"} and twin._obs is None
