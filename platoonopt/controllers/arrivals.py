@@ -73,22 +73,6 @@ class ArrivalTabulator:
         rest = self._integral_g(self._knots[None, k], v_mps[None, :], self._accels[:, None])
         return self._g_knots[:, k] + rest
 
-    def _g_and_cruise(self, points: np.ndarray, cruise_points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """G_a at ``points`` ((2, n): accel, decel) and the cruise rate at ``cruise_points``, in one
-        call of the fuel model."""
-        k = self._nearest_knot(points)
-        v_from = np.broadcast_to(self._knots[k], (2, len(points)))
-        accel = np.broadcast_to(self._accels[:, None], v_from.shape)
-        half = 0.5 * (points - v_from)
-        v = v_from[..., None] + half[..., None] * (_GL_NODES + 1.0)
-        a = np.broadcast_to(accel[..., None], v.shape)
-        flat_v = np.concatenate([np.maximum(v, 0.0).ravel(), cruise_points])
-        flat_a = np.concatenate([a.ravel(), np.zeros(len(cruise_points))])
-        rate = np.asarray(self.fuel_model.cost_rate_milli_s(flat_v, flat_a), dtype=float)  # type: ignore[attr-defined]
-        n_gl = v.size
-        rest = half / accel * np.sum(_GL_WEIGHTS * rate[:n_gl].reshape(v.shape), axis=-1) / 1000.0
-        return self._g_knots[:, k] + rest, rate[n_gl:]
-
     def table(self, dist_m: float, speed_mps: float) -> ArrivalTable:
         """The arrival table of a vehicle ``dist_m`` before its junction at ``speed_mps``."""
         return self.tables([dist_m], [speed_mps])[0]
@@ -205,7 +189,7 @@ def family_tables(
     v_arrive = np.sqrt(np.maximum(vs[close] ** 2 + 2.0 * accel_c * dist[close], 0.0))
     # G_a at every distinct point, up (shared by the tabulators) and down (each its own), with one
     # call of the fuel model for all of them and the cruise rates; each value is computed as
-    # _g_and_cruise computes it
+    # _g_at computes it (the knot's integral plus the Gauss-Legendre rest)
     points = np.concatenate([vs1, vs_c1, v_arrive])
     uniq, inv = np.unique(points, return_inverse=True)
     k = first._nearest_knot(uniq)
@@ -221,11 +205,9 @@ def family_tables(
     rest = half / accels[:, None] * sums / 1000.0
     knots_g = np.stack([first._g_knots[0]] + [t._g_knots[1] for t in tabs])
     g_all = knots_g[:, k] + rest  # row 0: up; row 1 + q: down with tabulator q
-    row = np.repeat(np.arange(nt), n1)
-    g_vs = np.stack([g_all[0, inv[:n1]][np.arange(n) % n1], g_all[1 + row, inv[np.arange(n) % n1]]])
-    g_vsc = np.stack(
-        [g_all[0, inv[n1 : 2 * n1]][np.arange(n) % n1], g_all[1 + row, inv[n1 + np.arange(n) % n1]]]
-    )
+    row, veh = np.repeat(np.arange(nt), n1), np.tile(np.arange(n1), nt)  # tabulator, vehicle of each row
+    g_vs = np.stack([g_all[0, inv[veh]], g_all[1 + row, inv[veh]]])
+    g_vsc = np.stack([g_all[0, inv[n1 + veh]], g_all[1 + row, inv[n1 + veh]]])
     at_arrive = inv[2 * n1 :]
     g_arrive = np.stack([g_all[0, at_arrive], g_all[1 + close // n1, at_arrive]])
     done = (nt + 1) * n_gl
