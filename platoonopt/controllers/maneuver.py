@@ -117,6 +117,13 @@ class ArrivalTable:
             fuel = np.interp(d, self.duration_s, self.fuel_g)
         return np.where(inside, fuel - self.baseline_fuel_g, np.inf)
 
+    def window(self, durations_s: np.ndarray, tol_s: float = 0.0) -> tuple[int, int]:
+        """The slice of sorted ``durations_s`` inside the window widened by ``tol_s``, where
+        :meth:`delta_fuel_g` is finite."""
+        lo = int(np.searchsorted(durations_s, self.earliest_s - tol_s - 1e-12, side="left"))
+        hi = int(np.searchsorted(durations_s, self.latest_s + tol_s + 1e-12, side="right"))
+        return lo, max(lo, hi)
+
     def cruise_speed_for(self, duration_s: float) -> float:
         """The cruise speed of the maneuver that arrives after ``duration_s`` (clipped to the window)."""
         if len(self.duration_s) == 1:
