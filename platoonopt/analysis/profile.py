@@ -13,13 +13,13 @@ Its exact fuel under SUMO's rate is in :mod:`platoonopt.analysis.profile_fuel`.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from platoonopt.analysis.profile_brackets import command_bracket, cruise_bracket, held_m
 from platoonopt.errors import ConfigError, check_range
 
 Status = Literal["on_time", "late", "early"]
@@ -168,17 +168,6 @@ def _limits(accel_mps2: float, decel_mps2: float, v_cap_mps: float) -> tuple[flo
 _STATUS: dict[str, Status] = {"straight": "early", "chase": "late", "latest": "early", "bisect": "on_time"}
 
 
-def _covered_m(vc: float, d: float, t: float, vs: float, ve: float, a: float, b: float) -> float:
-    """Distance covered by the three-phase profile with cruise speed ``vc`` (phases fit in ``t``).
-
-    ``|vc − vs|`` is written ``vs − vc`` when ``vc < vs`` (the same float: rounding is symmetric),
-    sparing the ``abs`` calls; the solver's loops inline this expression.
-    """
-    t1 = (vc - vs) / a if vc >= vs else (vs - vc) / b
-    t3 = (ve - vc) / a if ve >= vc else (vc - ve) / b
-    return 0.5 * (vs + vc) * t1 + vc * (t - t1 - t3) + 0.5 * (vc + ve) * t3
-
-
 def _classify(
     d: float, t: float, vs: float, ve: float, a: float, b: float, cap: float
 ) -> tuple[str, float, float]:
@@ -191,9 +180,10 @@ def _classify(
     Admissible cruise speeds: the two phases fit in ``t`` (t1 + t3 is convex in v_c) and
     0 <= v_c <= cap. The largest v_c >= top = max(vs, ve) whose speed-up (at a) and slow-down (at b)
     phases fit is top + (t − base)/(1/a + 1/b), base = (top − vs)/a + (top − ve)/b; the smallest
-    v_c <= min(vs, ve) likewise. Those bounds and :func:`_covered_m` are spelled out here with the
-    terms that are zero left out (the same floats; tests/analysis/test_profile_floats.py): this runs
-    several times per coordinated follower and control tick.
+    v_c <= min(vs, ve) likewise. Those bounds and the covered distance
+    (:func:`~platoonopt.analysis.profile_brackets.covered_m`) are spelled out here with the terms that
+    are zero left out (the same floats; tests/analysis/test_profile_floats.py): this runs several
+    times per coordinated follower and control tick.
     """
     if ve > vs:
         top, bottom, base = ve, vs, (ve - vs) / a
@@ -214,12 +204,12 @@ def _classify(
             return "straight", lo, hi
     if t <= 0 or hi < lo:
         return "chase", lo, hi
-    # _covered_m(hi, ...) < d - 1e-9
+    # covered_m(hi, ...) < d - 1e-9
     t1 = (hi - vs) / a if hi >= vs else (vs - hi) / b
     t3 = (ve - hi) / a if ve >= hi else (hi - ve) / b
     if 0.5 * (vs + hi) * t1 + hi * (t - t1 - t3) + 0.5 * (hi + ve) * t3 < d - 1e-9:
         return "chase", lo, hi
-    # _covered_m(lo, ...) > d + 1e-9
+    # covered_m(lo, ...) > d + 1e-9
     t1 = (lo - vs) / a if lo >= vs else (vs - lo) / b
     t3 = (ve - lo) / a if ve >= lo else (lo - ve) / b
     if 0.5 * (vs + lo) * t1 + lo * (t - t1 - t3) + 0.5 * (lo + ve) * t3 > d + 1e-9:
@@ -233,12 +223,12 @@ def _solve(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: fl
     if kind == "straight":
         r = a if ve >= vs else -b
         tau = _time_to_cover(d, vs, r)
-        return CatchUpProfile(d, t, vs, ve, vs + r * tau, r, 0.0, tau, 0.0, 0.0, "early")
+        return _profile(d, t, vs, ve, vs + r * tau, r, 0.0, tau, 0.0, 0.0, "early")
     if kind == "chase":
         return chase_profile(d, t, vs, ve, a, b, cap)
     if kind == "latest":
         return _latest_arrival(d, t, vs, ve, a, b)
-    below, above = _cruise_bracket(lo, hi, d, t, vs, ve, a, b)
+    below, above = cruise_bracket(lo, hi, d, t, vs, ve, a, b)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
         if mid <= below:
@@ -246,7 +236,7 @@ def _solve(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: fl
         elif mid >= above:
             hi = mid
         else:
-            # the covered distance at mid (_covered_m), inlined: this loop runs every control tick
+            # the covered distance at mid (covered_m), inlined: this loop runs every control tick
             t1 = (mid - vs) / a if mid >= vs else (vs - mid) / b
             t3 = (ve - mid) / a if ve >= mid else (mid - ve) / b
             if 0.5 * (vs + mid) * t1 + mid * (t - t1 - t3) + 0.5 * (mid + ve) * t3 < d:
@@ -256,12 +246,48 @@ def _solve(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: fl
         if hi - lo <= 1e-12:
             break
     vc = 0.5 * (lo + hi)
-    r1 = a if vc >= vs else b
-    r3 = a if ve >= vc else b
-    t1, t3 = abs(vc - vs) / r1, abs(ve - vc) / r3
-    s1 = 1.0 if vc >= vs else -1.0
-    s3 = 1.0 if ve >= vc else -1.0
-    return CatchUpProfile(d, t, vs, ve, vc, s1 * r1, s3 * r3, t1, max(t - t1 - t3, 0.0), t3, "on_time")
+    # |vc - vs| / rate and ±rate spelled out (the same floats), max(cruise, 0.0) as a comparison
+    t1, a1 = ((vc - vs) / a, a) if vc >= vs else ((vs - vc) / b, -b)
+    t3, a3 = ((ve - vc) / a, a) if ve >= vc else ((vc - ve) / b, -b)
+    cruise = t - t1 - t3
+    if 0.0 > cruise:
+        cruise = 0.0
+    return _profile(d, t, vs, ve, vc, a1, a3, t1, cruise, t3, "on_time")
+
+
+_new = object.__new__
+
+
+def _profile(
+    d: float,
+    t: float,
+    vs: float,
+    ve: float,
+    vc: float,
+    a1: float,
+    a3: float,
+    t1: float,
+    cruise: float,
+    t3: float,
+    status: Status,
+) -> CatchUpProfile:
+    """``CatchUpProfile(...)`` of these fields, without the frozen class's setattr per field (a
+    third of a solve): the same object, equal and of equal hash."""
+    p = _new(CatchUpProfile)
+    p.__dict__.update(
+        distance_m=d,
+        time_s=t,
+        v_start_mps=vs,
+        v_end_mps=ve,
+        cruise_speed_mps=vc,
+        accel1_mps2=a1,
+        accel3_mps2=a3,
+        phase1_s=t1,
+        cruise_s=cruise,
+        phase3_s=t3,
+        status=status,
+    )
+    return p
 
 
 @dataclass(frozen=True)
@@ -345,25 +371,22 @@ def _command_mps(profile: CatchUpProfile, period: float, a: float, b: float, v_c
 
 
 def _hold_speed_mps(v: float, target: float, period: float, a: float, b: float, v_cap_mps: float) -> float:
-    """The speed to hold from speed ``v`` so as to cover ``target`` (m) in ``period`` (s)."""
+    """The speed to hold from speed ``v`` so as to cover ``target`` (m) in ``period`` (s).
 
-    def covered(u: float) -> float:
-        # tau = min(|u - v| / |rate|, period), without the abs and min calls (the same floats)
-        if u >= v:
-            rate, tau = a, (u - v) / a
-        else:
-            rate, tau = -b, (v - u) / b
-        if period < tau:
-            tau = period
-        return v * tau + 0.5 * rate * tau * tau + (v + rate * tau) * (period - tau)
-
+    The covered distance is :func:`~platoonopt.analysis.profile_brackets.held_m`; ``max``/``min`` are
+    spelled out as comparisons (the same floats).
+    """
     # Beyond v ± rate·period the held speed is never reached within the period: no further effect.
-    lo, hi = max(0.0, v - b * period), min(v_cap_mps, v + a * period)
-    if target >= covered(hi):
+    lo, hi = v - b * period, v + a * period
+    if not lo > 0.0:  # max(0.0, lo)
+        lo = 0.0
+    if not hi < v_cap_mps:  # min(v_cap_mps, hi)
+        hi = v_cap_mps
+    if target >= held_m(hi, v, period, a, b):
         return hi
-    if target <= covered(lo):
+    if target <= held_m(lo, v, period, a, b):
         return lo
-    below, above = _command_bracket(covered, lo, hi, v, target, period, a, b)
+    below, above = command_bracket(lo, hi, v, target, period, a, b)
     for _ in range(60):
         mid = 0.5 * (lo + hi)
         if mid == lo or mid == hi:
@@ -374,7 +397,7 @@ def _hold_speed_mps(v: float, target: float, period: float, a: float, b: float, 
         if mid >= above:
             hi = mid
             continue
-        # covered(mid), inlined: this loop runs every control tick
+        # held_m(mid, ...), inlined: this loop runs every control tick
         if mid >= v:
             rate, tau = a, (mid - v) / a
         else:
@@ -402,104 +425,6 @@ def _distance_at_s(p: CatchUpProfile, t: float) -> float:
     return d + final * max(t - duration, 0.0)
 
 
-def _proven_bracket(
-    f: Callable[[float], float], x: float, delta: float, target: float, err: float, lo: float, hi: float
-) -> tuple[float, float]:
-    """Points around the root estimate ``x`` beyond which the bisection's comparisons are known.
-
-    ``f`` is the float evaluation of a function that is non-decreasing on ``[lo, hi]`` in exact
-    arithmetic and within ``err`` of it there. If ``f(x − δ) < target − 2·err``, every point at or
-    below ``x − δ`` has ``f < target`` (the exact function is below ``target − err`` there); likewise
-    above. A bisection that takes these comparisons without evaluating makes exactly the steps it
-    would make evaluating them, so its result is the same to the last bit, only cheaper. Returns
-    ``(-inf, inf)`` (nothing known) when the estimate cannot be confirmed.
-    """
-    for width in (delta, 1e3 * delta):
-        below, above = x - width, x + width
-        if below > lo and f(below) >= target - 2.0 * err:
-            continue
-        if above < hi and f(above) <= target + 2.0 * err:
-            continue
-        return (below if below > lo else -math.inf), (above if above < hi else math.inf)
-    return -math.inf, math.inf
-
-
-def _cruise_bracket(
-    lo: float, hi: float, d: float, t: float, vs: float, ve: float, a: float, b: float
-) -> tuple[float, float]:
-    """:func:`_proven_bracket` for the cruise-speed bisection of :func:`_solve`.
-
-    The covered distance F(v_c) has slope t − t1 − t3 (the cruise time, >= 0 where the phases fit)
-    and is quadratic above max(vs, ve) and below min(vs, ve), linear between: the root of the piece
-    that holds it is the estimate. Float error of one evaluation: well below 1e-13 · v_max · (t + t1 + t3).
-    """
-    top, bottom = (ve, vs) if ve >= vs else (vs, ve)
-    alpha = 0.5 / a + 0.5 / b
-    if top < hi and _covered_m(top, d, t, vs, ve, a, b) < d:  # above both: alpha v² − q v + c = 0
-        q = t + vs / a + ve / b
-        c = vs * vs / (2.0 * a) + ve * ve / (2.0 * b) + d
-        disc = q * q - 4.0 * alpha * c
-        x = 2.0 * c / (q + math.sqrt(disc)) if disc >= 0.0 and q > 0.0 else hi
-    elif bottom > lo and _covered_m(bottom, d, t, vs, ve, a, b) > d:  # below both: the larger root
-        q = t - vs / b - ve / a
-        c = vs * vs / (2.0 * b) + ve * ve / (2.0 * a) - d
-        disc = q * q - 4.0 * alpha * c
-        x = (math.sqrt(disc) - q) / (2.0 * alpha) if disc >= 0.0 else lo
-    else:  # between the two: linear
-        if ve >= vs:
-            slope, offset = t - (ve - vs) / a, (ve * ve - vs * vs) / (2.0 * a)
-        else:
-            slope, offset = t - (vs - ve) / b, (vs * vs - ve * ve) / (2.0 * b)
-        x = (d - offset) / slope if slope > 0.0 else lo
-    if not lo <= x <= hi:
-        return -math.inf, math.inf
-    v_max = max(top, hi)
-    err = 1e-13 * v_max * (abs(t) + 2.0 * v_max / min(a, b)) + 1e-14 * (d + 1.0)
-    t1 = abs(x - vs) / (a if x >= vs else b)
-    t3 = abs(ve - x) / (a if ve >= x else b)
-    cruise = t - t1 - t3
-    delta = max(8.0 * err / cruise if cruise > 0.0 else 1e-6, 1e-15 * (1.0 + x))
-    for width in (delta, 1e3 * delta):
-        below, above = x - width, x + width
-        if below > lo and _covered_m(below, d, t, vs, ve, a, b) >= d - 2.0 * err:
-            continue
-        if above < hi and _covered_m(above, d, t, vs, ve, a, b) <= d + 2.0 * err:
-            continue
-        return (below if below > lo else -math.inf), (above if above < hi else math.inf)
-    return -math.inf, math.inf
-
-
-def _command_bracket(
-    covered: Callable[[float], float],
-    lo: float,
-    hi: float,
-    v: float,
-    target: float,
-    period: float,
-    a: float,
-    b: float,
-) -> tuple[float, float]:
-    """:func:`_proven_bracket` for the bisection of :func:`speed_command_mps`.
-
-    Holding u for the period covers v·P + w·P − w²/(2a) for u = v + w >= v and v·P − w·P + w²/(2b)
-    for u = v − w < v (slope P − τ >= 0): the root of the quadratic is the estimate.
-    """
-    dev = target - v * period
-    if dev >= 0.0:
-        disc = period * period - 2.0 * dev / a
-        x = v + 2.0 * dev / (period + math.sqrt(disc)) if disc >= 0.0 else hi
-    else:
-        disc = period * period + 2.0 * dev / b
-        x = v + 2.0 * dev / (period + math.sqrt(disc)) if disc >= 0.0 else lo
-    if not lo <= x <= hi:
-        return -math.inf, math.inf
-    err = 1e-13 * (abs(v) + (a + b) * period) * period + 1e-14 * (abs(target) + 1.0)
-    tau = abs(x - v) / (a if x >= v else b)
-    slack = period - tau
-    delta = 8.0 * err / slack if slack > 0.0 else 1e-6
-    return _proven_bracket(covered, x, max(delta, 1e-15 * (1.0 + x)), target, err, lo, hi)
-
-
 def _latest_arrival(d: float, t: float, vs: float, ve: float, a: float, b: float) -> CatchUpProfile:
     """The ``"early"`` profile: slow down at ``b`` to v_c, speed up at ``a`` to ``ve``, covering ``d``.
 
@@ -510,10 +435,10 @@ def _latest_arrival(d: float, t: float, vs: float, ve: float, a: float, b: float
     vc_sq = (vs * vs / (2.0 * b) + ve * ve / (2.0 * a) - d) / (1.0 / (2.0 * a) + 1.0 / (2.0 * b))
     vc = math.sqrt(max(vc_sq, 0.0))
     if vc <= min(vs, ve):
-        return CatchUpProfile(d, t, vs, ve, vc, -b, a, (vs - vc) / b, 0.0, (ve - vc) / a, "early")
+        return _profile(d, t, vs, ve, vc, -b, a, (vs - vc) / b, 0.0, (ve - vc) / a, "early")
     r = a if ve >= vs else -b
     tau = _time_to_cover(d, vs, r)
-    return CatchUpProfile(d, t, vs, ve, vs + r * tau, r, 0.0, tau, 0.0, 0.0, "early")
+    return _profile(d, t, vs, ve, vs + r * tau, r, 0.0, tau, 0.0, 0.0, "early")
 
 
 def _time_to_cover(d: float, v: float, r: float) -> float:
@@ -531,5 +456,5 @@ def chase_profile(d: float, t: float, vs: float, ve: float, a: float, b: float, 
     if d1 >= d:  # the distance ends before the cap is reached
         v_end = math.sqrt(max(vs * vs + 2.0 * r * d, 0.0))
         t1 = (v_end - vs) / r if r != 0 else 0.0
-        return CatchUpProfile(d, t, vs, ve, v_end, r, 0.0, t1, 0.0, 0.0, "late")
-    return CatchUpProfile(d, t, vs, ve, cap, r, 0.0, (cap - vs) / r, (d - d1) / cap, 0.0, "late")
+        return _profile(d, t, vs, ve, v_end, r, 0.0, t1, 0.0, 0.0, "late")
+    return _profile(d, t, vs, ve, cap, r, 0.0, (cap - vs) / r, (d - d1) / cap, 0.0, "late")

@@ -1,17 +1,22 @@
 """The solver's hot paths give the floats of the straightforward formulas they spell out.
 
 The references below are the catch-up solver as first written (bounds from ``max``/``min``,
-distances with ``abs``); the module's versions leave out zero terms and calls. Bisections and
+distances with ``abs``, bisections that evaluate every comparison, profiles built by the frozen
+class's constructor); the module's versions leave out zero terms and calls, take the comparisons
+its proven brackets know (:mod:`platoonopt.analysis.profile_brackets`) and build profiles without
+the per-field setattr. Bisections and
 threshold runs depend on every bit (tests/sumo/test_recorded_numbers.py), so the comparison is
 exact, on random inputs over every case (negative and zero times, speeds at and above the cap).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 
 from platoonopt.analysis import profile as P
+from platoonopt.analysis import profile_brackets as B
 
 
 def _largest_speed(vs: float, ve: float, a: float, b: float, t: float) -> float:
@@ -57,20 +62,40 @@ def _hold_speed_mps(v: float, target: float, period: float, a: float, b: float, 
         return hi
     if target <= covered(lo):
         return lo
-    below, above = P._command_bracket(covered, lo, hi, v, target, period, a, b)
-    for _ in range(60):
+    for _ in range(60):  # every comparison evaluated: no bracket
         mid = 0.5 * (lo + hi)
         if mid == lo or mid == hi:
             break
-        if mid <= below:
-            lo = mid
-        elif mid >= above:
-            hi = mid
-        elif covered(mid) < target:
+        if covered(mid) < target:
             lo = mid
         else:
             hi = mid
     return 0.5 * (lo + hi)
+
+
+def _solve(d: float, t: float, vs: float, ve: float, a: float, b: float, cap: float) -> P.CatchUpProfile:
+    kind, lo, hi = _classify(d, t, vs, ve, a, b, cap)
+    if kind != "bisect":
+        return P._solve(d, t, vs, ve, a, b, cap)  # no bisection: closed forms
+    for _ in range(200):  # every comparison evaluated: no bracket
+        mid = 0.5 * (lo + hi)
+        if _covered_m(mid, d, t, vs, ve, a, b) < d:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-12:
+            break
+    vc = 0.5 * (lo + hi)
+    r1 = a if vc >= vs else b
+    r3 = a if ve >= vc else b
+    t1, t3 = abs(vc - vs) / r1, abs(ve - vc) / r3
+    s1 = 1.0 if vc >= vs else -1.0
+    s3 = 1.0 if ve >= vc else -1.0
+    return P.CatchUpProfile(d, t, vs, ve, vc, s1 * r1, s3 * r3, t1, max(t - t1 - t3, 0.0), t3, "on_time")
+
+
+def _bits(profile: P.CatchUpProfile) -> tuple:
+    return tuple(v.hex() if isinstance(v, float) else v for v in dataclasses.astuple(profile))
 
 
 def _cases(n: int, seed: int) -> list[tuple[float, ...]]:
@@ -95,7 +120,7 @@ def test_classification_is_that_of_the_plain_formulas() -> None:
 def test_covered_distance_is_that_of_the_plain_formula() -> None:
     for d, t, vs, ve, a, b, cap in _cases(5000, 2):
         for vc in (0.0, vs, ve, cap, 0.5 * (vs + cap)):
-            assert P._covered_m(vc, d, t, vs, ve, a, b) == _covered_m(vc, d, t, vs, ve, a, b)
+            assert B.covered_m(vc, d, t, vs, ve, a, b) == _covered_m(vc, d, t, vs, ve, a, b)
 
 
 def test_held_speed_is_that_of_the_plain_bisection() -> None:
@@ -107,3 +132,10 @@ def test_held_speed_is_that_of_the_plain_bisection() -> None:
             assert P._hold_speed_mps(v, target, period, a, b, cap) == _hold_speed_mps(
                 v, target, period, a, b, cap
             )
+
+
+def test_profile_is_that_of_the_plain_bisection() -> None:
+    for args in _cases(20000, 4):
+        fast, plain = P._solve(*args), _solve(*args)
+        assert _bits(fast) == _bits(plain), args
+        assert fast == plain and hash(fast) == hash(plain) and repr(fast) == repr(plain)
