@@ -26,6 +26,11 @@ never dropping faster than the trucks' decel over a control period) until the ex
 is released. It is also released when it leaves the cruising zone, when its predecessor leaves the
 network or the cruising zone first, or when it ends up ahead of its predecessor (then it also leaves
 the platoon). Vehicles that exit are forgotten.
+
+A follower already platooned before the junction is driven by the executor's CACC model, which
+ignores speed commands: :meth:`ThresholdController.decide` plans none for it (nothing else this tick
+can have moved it out of its platoon first: no earlier command of the tick joins or leaves one).
+The rule looks at no SUMO leader (``observes_leaders = False``: the executor does not read it).
 """
 
 from __future__ import annotations
@@ -116,6 +121,8 @@ class ThresholdController:
     """
 
     name = "threshold"
+    #: the rule never looks at ``VehicleState.leader_id`` / ``leader_gap_m``
+    observes_leaders = False
 
     def __init__(
         self,
@@ -175,8 +182,7 @@ class ThresholdController:
 
     def decide(self, observation: Observation) -> Sequence[Command]:
         commands = self.observe(observation)
-        for vehicle_id in sorted(self._plans):
-            self._steer(self._plans[vehicle_id], observation, commands)
+        self._steer_all(observation, commands)
         return commands
 
     def observe(self, observation: Observation) -> list[Command]:
@@ -207,8 +213,7 @@ class ThresholdController:
         (:mod:`platoonopt.envs`) sends its agent's actions, with everything else as in the rule.
         """
         commands = yield from self._events(observation)
-        for vehicle_id in sorted(self._plans):
-            self._steer(self._plans[vehicle_id], observation, commands)
+        self._steer_all(observation, commands)
         return commands
 
     def _events(self, observation: Observation) -> Generator[JoinRequest, bool, list[Command]]:
@@ -297,7 +302,25 @@ class ThresholdController:
         )
         commands.append(JoinPlatoon(event.vehicle_id, last.vehicle_id, event.junction_id))
 
-    def _steer(self, plan: _Plan, obs: Observation, commands: list[Command]) -> None:
+    def _steer_all(self, obs: Observation, commands: list[Command]) -> None:
+        """:meth:`_steer` every coordinated follower, in id order, after the tick's event commands.
+
+        A platooned follower gets no approach command (the executor would drop it: its CACC model
+        drives) while no command before it this tick joins or leaves a platoon, the only commands
+        that change a member's role before its own command is applied. Its profile is then not
+        re-planned either, which only a positive ``replan_tolerance_s`` would look at.
+        """
+        skip = self.replan_tolerance_s <= 0.0 and not any(
+            isinstance(c, JoinPlatoon | LeavePlatoon) for c in commands
+        )
+        for vehicle_id in sorted(self._plans):
+            self._steer(self._plans[vehicle_id], obs, commands, skip)
+            if skip and commands and isinstance(commands[-1], LeavePlatoon):
+                skip = False
+
+    def _steer(
+        self, plan: _Plan, obs: Observation, commands: list[Command], skip_platooned: bool = False
+    ) -> None:
         state = obs.vehicles.get(plan.vehicle_id)
         if state is None:
             return
@@ -308,7 +331,8 @@ class ThresholdController:
             and state.dist_to_junction_m is not None
         )
         if approaching:
-            commands.append(SetSpeed(plan.vehicle_id, self._approach_speed(plan, state, obs.time_s)))
+            if not (skip_platooned and state.platooned):
+                commands.append(SetSpeed(plan.vehicle_id, self._approach_speed(plan, state, obs.time_s)))
             return
         cruising = state.cruise_junction_id == plan.junction_id and state.dist_past_junction_m is not None
         if cruising:

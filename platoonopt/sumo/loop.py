@@ -67,6 +67,9 @@ class ClosedLoop:
         self.zones = ZoneMap(self.junctions, lane.getLength, lane.getLinks, conn.edge.getLaneNumber)
         self.cav_types = frozenset({built.cav_type_id, built.cacc_type_id})
         self.commands = CommandApplier(conn, self.events, params.v_cap_mps)
+        # SUMO's leader (VehicleState.leader_id, leader_gap_m) is read unless the controller declares
+        # it does not look at it
+        self._observes_leaders = bool(getattr(controller, "observes_leaders", True))
         self.platoons = PlatoonManager(
             conn,
             self.events,
@@ -289,7 +292,13 @@ class ClosedLoop:
         if self.platoons.drafting is not None:
             self.platoons.apply_drafting()
         states = VehicleStates(
-            self.conn, tuple(self.cav_routes), self.zones, self.params.r1_m, self._platoon_info, t
+            self.conn,
+            tuple(self.cav_routes),
+            self.zones,
+            self.params.r1_m,
+            self._platoon_info,
+            t,
+            leaders=self._observes_leaders,
         )
         obs = Observation(
             time_s=t,

@@ -3,7 +3,8 @@
 :class:`VehicleStates` is the ``Observation.vehicles`` mapping the executor hands to controllers: its
 keys are all controlled vehicles in the network, and a vehicle's :class:`VehicleState` is read from
 SUMO (speed, acceleration, edge, lane position; SUMO's leader within r1 for vehicles in a platoon
-assignment or a coordination zone) the first time it is looked up, then kept. A controller that only
+assignment or a coordination zone, unless the controller says it does not look at leaders:
+``leaders=False``, from its ``observes_leaders``) the first time it is looked up, then kept. A controller that only
 needs the vehicles it is coordinating thus costs a few calls, one that iterates all of them gets all
 of them. The mapping is only valid during the controller's ``decide`` call: afterwards the simulation
 moves on, so looking up a state that was not read in time raises ``RuntimeError`` rather than
@@ -30,12 +31,14 @@ class VehicleStates(Mapping[str, VehicleState]):
         r1_m: float,
         platoon_info: Callable[[str], tuple[str | None, bool, bool, str | None]],
         time_s: float,
+        leaders: bool = True,
     ) -> None:
         self._conn = conn
         self._ids = ids
         self._index = frozenset(ids)
         self._zones = zones
         self._r1_m = r1_m
+        self._leaders = leaders
         # vehicle -> (platoon leader id, platooned, in a platoon, predecessor)
         self._platoon_info = platoon_info
         self._cache: dict[str, VehicleState] = {}
@@ -75,11 +78,14 @@ class VehicleStates(Mapping[str, VehicleState]):
         leader_of_platoon, platooned, in_platoon, predecessor = self._platoon_info(v)
         leader_id: str | None = None
         gap: float | None = None
-        if in_platoon or junction_id is not None:
+        if self._leaders and (in_platoon or junction_id is not None):
             found = conn.leader(v, self._r1_m)
             if found and found[0] and found[1] <= self._r1_m:
                 leader_id, gap = found[0], float(found[1])
-        return VehicleState(
+        # VehicleState(...) without the frozen class's setattr per field (most of a read's Python
+        # time): the same object, equal and of equal hash
+        state = _new(VehicleState)
+        state.__dict__.update(
             vehicle_id=v,
             speed_mps=conn.speed_mps(v),
             accel_mps2=conn.accel_mps2(v),
@@ -94,6 +100,10 @@ class VehicleStates(Mapping[str, VehicleState]):
             platooned=platooned,
             predecessor_id=predecessor,
         )
+        return state
+
+
+_new = object.__new__
 
 
 def read_all(states: Mapping[str, VehicleState]) -> dict[str, VehicleState]:
