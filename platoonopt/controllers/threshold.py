@@ -28,8 +28,9 @@ network or the cruising zone first, or when it ends up ahead of its predecessor 
 the platoon). Vehicles that exit are forgotten.
 
 A follower already platooned before the junction is driven by the executor's CACC model, which
-ignores speed commands: :meth:`ThresholdController.decide` plans none for it (nothing else this tick
-can have moved it out of its platoon first: no earlier command of the tick joins or leaves one).
+ignores speed commands: :meth:`ThresholdController.decide` plans none for it, unless an earlier
+command of the tick joins or leaves a platoon next to it (which may break the link in front of it
+before its command is applied).
 The rule looks at no SUMO leader (``observes_leaders = False``: the executor does not read it).
 """
 
@@ -306,20 +307,25 @@ class ThresholdController:
         """:meth:`_steer` every coordinated follower, in id order, after the tick's event commands.
 
         A platooned follower gets no approach command (the executor would drop it: its CACC model
-        drives) while no command before it this tick joins or leaves a platoon, the only commands
-        that change a member's role before its own command is applied. Its profile is then not
-        re-planned either, which only a positive ``replan_tolerance_s`` would look at.
+        drives) unless a join or leave command before it this tick names it or its predecessor:
+        only those break the link in front of it (and so its role) before its own command is
+        applied. Its profile is then not re-planned either, which only a positive
+        ``replan_tolerance_s`` would look at (then every follower is planned).
         """
-        skip = self.replan_tolerance_s <= 0.0 and not any(
-            isinstance(c, JoinPlatoon | LeavePlatoon) for c in commands
-        )
+        touched: set[str] | None = None
+        if self.replan_tolerance_s <= 0.0:
+            touched = set()
+            for c in commands:
+                _note_links(c, touched)
         for vehicle_id in sorted(self._plans):
-            self._steer(self._plans[vehicle_id], obs, commands, skip)
-            if skip and commands and isinstance(commands[-1], LeavePlatoon):
-                skip = False
+            n = len(commands)
+            self._steer(self._plans[vehicle_id], obs, commands, touched)
+            if touched is not None:
+                for c in commands[n:]:
+                    _note_links(c, touched)
 
     def _steer(
-        self, plan: _Plan, obs: Observation, commands: list[Command], skip_platooned: bool = False
+        self, plan: _Plan, obs: Observation, commands: list[Command], touched: set[str] | None = None
     ) -> None:
         state = obs.vehicles.get(plan.vehicle_id)
         if state is None:
@@ -331,7 +337,12 @@ class ThresholdController:
             and state.dist_to_junction_m is not None
         )
         if approaching:
-            if not (skip_platooned and state.platooned):
+            if (
+                touched is None
+                or not state.platooned
+                or plan.vehicle_id in touched
+                or state.predecessor_id in touched
+            ):
                 commands.append(SetSpeed(plan.vehicle_id, self._approach_speed(plan, state, obs.time_s)))
             return
         cruising = state.cruise_junction_id == plan.junction_id and state.dist_past_junction_m is not None
@@ -412,6 +423,15 @@ class ThresholdController:
     def _finish(self, plan: _Plan, commands: list[Command]) -> None:
         commands.append(ReleaseSpeed(plan.vehicle_id))
         del self._plans[plan.vehicle_id]
+
+
+def _note_links(command: Command, touched: set[str]) -> None:
+    """Add the vehicles next to whose links ``command`` may change roles (joins and leaves)."""
+    if isinstance(command, JoinPlatoon):
+        touched.add(command.vehicle_id)
+        touched.add(command.leader_id)
+    elif isinstance(command, LeavePlatoon):
+        touched.add(command.vehicle_id)
 
 
 def _gap_s(value: float) -> float:

@@ -3,8 +3,8 @@
 :class:`VehicleStates` is the ``Observation.vehicles`` mapping the executor hands to controllers: its
 keys are all controlled vehicles in the network, and a vehicle's :class:`VehicleState` is read from
 SUMO (speed, acceleration, edge, lane position; SUMO's leader within r1 for vehicles in a platoon
-assignment or a coordination zone, unless the controller says it does not look at leaders:
-``leaders=False``, from its ``observes_leaders``) the first time it is looked up, then kept. A controller that only
+assignment or a coordination zone, unless the controller declares that it does not look at leaders,
+``observes_leaders = False``) the first time it is looked up, then kept. A controller that only
 needs the vehicles it is coordinating thus costs a few calls, one that iterates all of them gets all
 of them. The mapping is only valid during the controller's ``decide`` call: afterwards the simulation
 moves on, so looking up a state that was not read in time raises ``RuntimeError`` rather than
