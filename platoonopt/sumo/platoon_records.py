@@ -1,4 +1,4 @@
-"""The platoon manager's records: roles, platoons and per-vehicle membership, and route divergence."""
+"""The platoon manager's records: roles, platoons, per-vehicle membership; join refusal, route divergence."""
 
 from __future__ import annotations
 
@@ -47,6 +47,9 @@ class Member:
     desired_mps: float = 0.0  # a CACC follower's desired speed
     last_platoon_id: int | None = None
     last_role: Role = Role.ALONE
+    #: (route index, predecessor) at which the routes were last found not to diverge: routes are
+    #: fixed, so the answer only changes with either
+    routes_agree_at: tuple[int, str] | None = None
 
 
 def routes_diverged(route_f: tuple[str, ...], index_f: int, route_p: tuple[str, ...]) -> bool:
@@ -65,3 +68,26 @@ def routes_diverged(route_f: tuple[str, ...], index_f: int, route_p: tuple[str, 
     next_f = route_f[index_f + 1] if index_f + 1 < len(route_f) else None
     next_p = route_p[k + 1] if k + 1 < len(route_p) else None
     return next_f != next_p
+
+
+def join_refusal(
+    leader_platoon: Platoon | None,
+    follower_platoon: Platoon | None,
+    follower: str,
+    leader: str,
+    moving: list[str],
+    with_followers: bool,
+    max_size: int,
+) -> str | None:
+    """Why ``moving`` (``follower`` first) cannot go behind ``leader``, or ``None`` if it can.
+
+    ``leader_platoon`` / ``follower_platoon`` are the platoons the two are in now (``None``: alone).
+    """
+    if leader_platoon is not None and leader in moving:
+        return "behind it in its own platoon"
+    if leader_platoon is not None and follower in leader_platoon.members and not with_followers:
+        return "already in that platoon"
+    staying = len(leader_platoon.members) if leader_platoon is not None else 1
+    if leader_platoon is not None and leader_platoon is follower_platoon:
+        staying -= len(moving)
+    return "platoon full" if staying + len(moving) > max_size else None

@@ -32,7 +32,7 @@ from platoonopt.sumo.backend import SumoConnection
 from platoonopt.sumo.cacc import cacc_desired_speed_mps
 from platoonopt.sumo.drafting import DraftingTypes
 from platoonopt.sumo.events import EventLog
-from platoonopt.sumo.platoon_records import Member, Platoon, Role, routes_diverged
+from platoonopt.sumo.platoon_records import Member, Platoon, Role, join_refusal, routes_diverged
 
 __all__ = ["Platoon", "PlatoonManager", "Role"]
 
@@ -156,7 +156,9 @@ class PlatoonManager:
         moving = [follower]
         if with_followers and fm.platoon is not None:
             moving = fm.platoon.members[fm.platoon.members.index(follower) :]
-        refusal = self._join_refusal(follower, leader, moving, with_followers)
+        refusal = join_refusal(
+            lm.platoon, fm.platoon, follower, leader, moving, with_followers, self.max_size
+        )
         if refusal is not None:
             self._refuse(t, follower, leader, junction_id, refusal, lm.platoon)
             return False
@@ -166,20 +168,6 @@ class PlatoonManager:
             t, "join", follower, junction_id=junction_id, other_id=leader, platoon_id=platoon.platoon_id
         )
         return True
-
-    def _join_refusal(
-        self, follower: str, leader: str, moving: list[str], with_followers: bool
-    ) -> str | None:
-        """Why ``moving`` (``follower`` first) cannot go behind ``leader``, or ``None`` if it can."""
-        lm, fm = self.member(leader), self.member(follower)
-        if lm.platoon is not None and leader in moving:
-            return "behind it in its own platoon"
-        if lm.platoon is not None and follower in lm.platoon.members and not with_followers:
-            return "already in that platoon"
-        staying = len(lm.platoon.members) if lm.platoon is not None else 1
-        if lm.platoon is not None and lm.platoon is fm.platoon:
-            staying -= len(moving)
-        return "platoon full" if staying + len(moving) > self.max_size else None
 
     def _refuse(
         self, t: float, follower: str, leader: str, junction_id: str, why: str, platoon: Platoon | None = None
@@ -301,9 +289,12 @@ class PlatoonManager:
             while i < len(platoon.members):
                 f, pred = platoon.members[i], platoon.members[i - 1]
                 m = self._members[f]
-                if routes_diverged(routes[f], route_index(f), routes[pred]):
-                    todo.extend(self._split(t, platoon, i, "routes diverge"))
-                    break
+                at = (route_index(f), pred)
+                if at != m.routes_agree_at:
+                    if routes_diverged(routes[f], at[0], routes[pred]):
+                        todo.extend(self._split(t, platoon, i, "routes diverge"))
+                        break
+                    m.routes_agree_at = at
                 found = get_leader(f, self.r1_m)
                 leader, gap = (found[0], found[1]) if found else ("", -1.0)  # libsumo: ("", -1) if none
                 if leader == pred and gap <= self.r1_m:
