@@ -7,7 +7,9 @@ or leaves that zone (:func:`platoonopt.sumo.ledger.zone_index`). Crossing an ent
 inside (or an exit loop while outside) means nothing, which lets loops sit where zone and non-zone
 traffic share a lane.
 
-Boundaries of a junction's coordination zone: its D1 detectors (entry; the scenario's own loops),
+Boundaries of a junction's coordination zone: its D1 detectors (entry; a loop of this file on each
+detector's lane and position stands in for the scenario's own loop, whose aggregation period is a
+day, so that its reads stay short; the closed loop reads the scenario's loop itself if they differ),
 the end of both approach edges (exit: the junction), and the start of every other road leaving a
 zone edge (exit, e.g. an off-ramp) or entering one (entry). Of its cruising zone: the end of both
 approach edges (entry), the D2 end (exit; nothing where the zone runs to the end of the network),
@@ -43,6 +45,7 @@ class BoundaryLoop:
     roles: list[tuple[int, int]] = field(default_factory=list)  # (zone, +1 enter | -1 leave)
     passage: tuple[int, str] | None = None  # (junction index, branch) for an approach-end loop
     existing: bool = False  # one of the scenario's own detectors
+    detector: str | None = None  # the scenario's D1 detector this loop stands in for (same spot)
 
 
 def boundary_loops(net: Any, junctions: Sequence[JunctionLayout]) -> list[BoundaryLoop]:
@@ -73,8 +76,9 @@ def boundary_loops(net: Any, junctions: Sequence[JunctionLayout]) -> list[Bounda
         approaches = set(layout.approach_edges.values())
         coord_edges = {s.edge_id for segs in layout.coordination_zone.values() for s in segs}
         for branch, segs in layout.coordination_zone.items():
-            for det_id in layout.detectors[branch]:
-                out.append(BoundaryLoop(det_id, "", segs[0].start_m, [(zc, +1)], existing=True))
+            out.extend(
+                _detector_loops(net.getEdge(segs[0].edge_id), segs[0].start_m, layout.detectors[branch], zc)
+            )
             for seg in segs:
                 edge = net.getEdge(seg.edge_id)
                 if seg.edge_id in approaches:
@@ -106,6 +110,18 @@ def boundary_loops(net: Any, junctions: Sequence[JunctionLayout]) -> list[Bounda
                     if prev.getID() not in cruise_edges and prev.getID() not in approaches:
                         edge_start(edge, (zd, +1))
     return out + list(loops.values())
+
+
+def _detector_loops(edge: Any, start_m: float, detectors: Sequence[str], zone: int) -> list[BoundaryLoop]:
+    """Entry loops of a coordination zone starting at ``start_m`` on ``edge``: one per lane, standing in
+    for the scenario's detectors (one per lane, in lane order, at the zone start or the lane end)."""
+    lanes = edge.getLanes()
+    if len(lanes) != len(detectors):
+        return [BoundaryLoop(d, "", start_m, [(zone, +1)], existing=True) for d in detectors]
+    return [
+        BoundaryLoop(f"zb_{d}", lane.getID(), min(start_m, lane.getLength()), [(zone, +1)], detector=d)
+        for d, lane in zip(detectors, lanes, strict=True)
+    ]
 
 
 def loops_xml(loops: Sequence[BoundaryLoop]) -> str:

@@ -84,15 +84,21 @@ class ClosedLoop:
             drafting=self.electric,
         )
         self.commands.platoons = self.platoons
-        self._loops = [(lp.loop_id, tuple(lp.roles), lp.passage) for lp in loops]
-        self._loop_ids = tuple(lp.loop_id for lp in loops)
-        self._loop_range = range(len(self._loop_ids))
         self._d1 = {
             det: (j, branch)
             for j, jl in enumerate(self.junctions)
             for branch, dets in jl.detectors.items()
             for det in dets
         }
+        read_ids = [self._read_id(lp) for lp in loops]
+        for lp, loop_id in zip(loops, read_ids, strict=True):
+            if lp.detector is not None and lp.detector in self._d1:
+                self._d1[loop_id] = self._d1[lp.detector]
+        self._loops = [
+            (loop_id, tuple(lp.roles), lp.passage) for lp, loop_id in zip(loops, read_ids, strict=True)
+        ]
+        self._loop_ids = tuple(read_ids)
+        self._loop_range = range(len(self._loop_ids))
         # per vehicle (by ledger slot)
         self.type_ids: list[str] = []
         self.depart_s: list[float] = []
@@ -194,6 +200,18 @@ class ClosedLoop:
             self.colliding_vehicles += sim.getCollidingVehiclesNumber()
         if collisions or teleported:
             self.incidents.record_step(t - self.dt_s, collisions, teleported)
+
+    def _read_id(self, lp: BoundaryLoop) -> str:
+        """The loop to read for ``lp``: a stand-in for a scenario detector only where SUMO has both
+        on the same lane at the same position (they then see the same crossings)."""
+        det = lp.detector
+        if det is None:
+            return lp.loop_id
+        il = self.conn.inductionloop
+        same = il.getLaneID(lp.loop_id) == il.getLaneID(det) and il.getPosition(lp.loop_id) == il.getPosition(
+            det
+        )
+        return lp.loop_id if same else det
 
     def _on_depart(self, v: str, gone: set[str]) -> None:
         slot = self.ledger.add(v)
