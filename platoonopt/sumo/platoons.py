@@ -280,30 +280,31 @@ class PlatoonManager:
     def update(self, t: float, routes: Mapping[str, tuple[str, ...]]) -> list[str]:
         """Apply role switches for this step; returns the platooned followers (η applies to them)."""
         platooned: list[str] = []
-        get_leader = self.conn.leader
-        route_index = self.conn.route_index
+        get_leader, route_index, members = self.conn.leader, self.conn.route_index, self._members
+        r1_m, r2_m = self.r1_m, self.r2_m
         todo = list(self._active)
         while todo:
             platoon = todo.pop(0)
+            names = platoon.members  # a split replaces it, and then ends this platoon's pass
             i = 1
-            while i < len(platoon.members):
-                f, pred = platoon.members[i], platoon.members[i - 1]
-                m = self._members[f]
+            while i < len(names):
+                f, pred = names[i], names[i - 1]
+                m = members[f]
                 at = (route_index(f), pred)
                 if at != m.routes_agree_at:
                     if routes_diverged(routes[f], at[0], routes[pred]):
                         todo.extend(self._split(t, platoon, i, "routes diverge"))
                         break
                     m.routes_agree_at = at
-                found = get_leader(f, self.r1_m)
+                found = get_leader(f, r1_m)
                 leader, gap = (found[0], found[1]) if found else ("", -1.0)  # libsumo: ("", -1) if none
-                if leader == pred and gap <= self.r1_m:
+                if leader == pred and gap <= r1_m:
                     m.lost_since_s = None
                     if m.role is Role.JOINING:
                         self._switch_to_cacc(t, f, platoon, gap)
                     elif m.role is Role.FOLLOWER:
                         self._keep_up(f, m, pred, gap)
-                    now = m.role is Role.FOLLOWER and gap <= self.r2_m
+                    now = m.role is Role.FOLLOWER and gap <= r2_m
                 else:
                     now = False
                     if m.role is Role.FOLLOWER:
