@@ -492,3 +492,31 @@ def test_decide_is_decisions_answered_by_the_rule() -> None:
                 request = steps.send(by_answers.admits(request))
         except StopIteration as done:
             assert done.value == expected
+
+
+def test_a_platooned_follower_gets_no_approach_command_unless_a_link_next_to_it_changes():
+    def third_tick(controller, detections=()):
+        controller.reset(context())
+        controller.decide(
+            Observation(0.0, detections=(detect("a", 0.0),), vehicles={"a": approaching("a", D1)})
+        )
+        controller.decide(
+            Observation(
+                3.0,
+                detections=(detect("b", 3.0),),
+                vehicles={"a": approaching("a", D1 - 3 * V0), "b": approaching("b", D1)},
+            )
+        )
+        b = dataclasses.replace(approaching("b", D1 - 40.0), platooned=True, predecessor_id="a")
+        vehicles = {"a": approaching("a", D1 - 50.0), "b": b, "x": approaching("x", D1)}
+        out = controller.decide(Observation(6.0, detections=detections, vehicles=vehicles))
+        return [s.vehicle_id for s in of_type(out, SetSpeed)], of_type(out, JoinPlatoon)
+
+    assert third_tick(ThresholdController()) == ([], [])  # the CACC model drives b: no command
+    # x joins behind b earlier in the tick (which may break b's links first): b is planned
+    assert third_tick(ThresholdController(), (detect("x", 6.0),)) == (
+        ["b", "x"],
+        [JoinPlatoon("x", "b", "J1")],
+    )
+    # a positive re-planning tolerance plans every follower
+    assert third_tick(ThresholdController(replan_tolerance_s=0.5)) == (["b"], [])
