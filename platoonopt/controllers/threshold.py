@@ -318,11 +318,7 @@ class ThresholdController:
             for c in commands:
                 _note_links(c, touched)
         for vehicle_id in sorted(self._plans):
-            n = len(commands)
             self._steer(self._plans[vehicle_id], obs, commands, touched)
-            if touched is not None:
-                for c in commands[n:]:
-                    _note_links(c, touched)
 
     def _steer(
         self, plan: _Plan, obs: Observation, commands: list[Command], touched: set[str] | None = None
@@ -369,6 +365,8 @@ class ThresholdController:
         self._finish(plan, commands)
         if step.action == "leave":  # it ended up ahead of the vehicle it was to follow
             commands.append(LeavePlatoon(plan.vehicle_id))
+            if touched is not None:
+                touched.add(plan.vehicle_id)
 
     def _approach_speed(self, plan: _Plan, state: VehicleState, now_s: float) -> float:
         """Re-plan the catch-up from the measured state; hold what covers the profile's next period.
@@ -385,9 +383,10 @@ class ThresholdController:
         left_s = plan.target_time_s - now_s
         cap = ctx.v_cap_mps
         v_now = min(max(state.speed_mps, 0.0), cap)
-        held = self._planned_speed(plan, distance, v_now, now_s)
-        if held is not None:
-            return held
+        if self.replan_tolerance_s > 0.0:
+            held = self._planned_speed(plan, distance, v_now, now_s)
+            if held is not None:
+                return held
         profile = planner.profile(distance, left_s, v_now, ctx.v0_mps)
         if profile.status == "late":
             # the status alone needs no solving for the cruise speed

@@ -71,6 +71,13 @@ class VehicleStates(Mapping[str, VehicleState]):
         state = self._cache[vehicle_id] = self._read(vehicle_id)
         return state
 
+    def get(self, vehicle_id: str, default: VehicleState | None = None) -> VehicleState | None:
+        """The state of ``vehicle_id`` (read now if not yet), ``default`` if it is not controlled."""
+        state = self._cache.get(vehicle_id)
+        if state is not None:
+            return state
+        return self[vehicle_id] if vehicle_id in self._index else default
+
     def _read(self, v: str) -> VehicleState:
         conn = self._conn
         edge = conn.road_id(v)
