@@ -26,6 +26,12 @@ never dropping faster than the trucks' decel over a control period) until the ex
 is released. It is also released when it leaves the cruising zone, when its predecessor leaves the
 network or the cruising zone first, or when it ends up ahead of its predecessor (then it also leaves
 the platoon). Vehicles that exit are forgotten.
+
+A follower already platooned before the junction is driven by the executor's CACC model, which
+ignores speed commands: :meth:`ThresholdController.decide` plans none for it, unless an earlier
+command of the tick joins or leaves a platoon next to it (which may break the link in front of it
+before its command is applied).
+The rule looks at no SUMO leader (``observes_leaders = False``: the executor does not read it).
 """
 
 from __future__ import annotations
@@ -116,6 +122,8 @@ class ThresholdController:
     """
 
     name = "threshold"
+    #: the rule never looks at ``VehicleState.leader_id`` / ``leader_gap_m``
+    observes_leaders = False
 
     def __init__(
         self,
@@ -175,8 +183,7 @@ class ThresholdController:
 
     def decide(self, observation: Observation) -> Sequence[Command]:
         commands = self.observe(observation)
-        for vehicle_id in sorted(self._plans):
-            self._steer(self._plans[vehicle_id], observation, commands)
+        self._steer_all(observation, commands)
         return commands
 
     def observe(self, observation: Observation) -> list[Command]:
@@ -207,8 +214,7 @@ class ThresholdController:
         (:mod:`platoonopt.envs`) sends its agent's actions, with everything else as in the rule.
         """
         commands = yield from self._events(observation)
-        for vehicle_id in sorted(self._plans):
-            self._steer(self._plans[vehicle_id], observation, commands)
+        self._steer_all(observation, commands)
         return commands
 
     def _events(self, observation: Observation) -> Generator[JoinRequest, bool, list[Command]]:
@@ -297,7 +303,26 @@ class ThresholdController:
         )
         commands.append(JoinPlatoon(event.vehicle_id, last.vehicle_id, event.junction_id))
 
-    def _steer(self, plan: _Plan, obs: Observation, commands: list[Command]) -> None:
+    def _steer_all(self, obs: Observation, commands: list[Command]) -> None:
+        """:meth:`_steer` every coordinated follower, in id order, after the tick's event commands.
+
+        A platooned follower gets no approach command (the executor would drop it: its CACC model
+        drives) unless a join or leave command before it this tick names it or its predecessor:
+        only those break the link in front of it (and so its role) before its own command is
+        applied. Its profile is then not re-planned either, which only a positive
+        ``replan_tolerance_s`` would look at (then every follower is planned).
+        """
+        touched: set[str] | None = None
+        if self.replan_tolerance_s <= 0.0:
+            touched = set()
+            for c in commands:
+                _note_links(c, touched)
+        for vehicle_id in sorted(self._plans):
+            self._steer(self._plans[vehicle_id], obs, commands, touched)
+
+    def _steer(
+        self, plan: _Plan, obs: Observation, commands: list[Command], touched: set[str] | None = None
+    ) -> None:
         state = obs.vehicles.get(plan.vehicle_id)
         if state is None:
             return
@@ -308,7 +333,13 @@ class ThresholdController:
             and state.dist_to_junction_m is not None
         )
         if approaching:
-            commands.append(SetSpeed(plan.vehicle_id, self._approach_speed(plan, state, obs.time_s)))
+            if (
+                touched is None
+                or not state.platooned
+                or plan.vehicle_id in touched
+                or state.predecessor_id in touched
+            ):
+                commands.append(SetSpeed(plan.vehicle_id, self._approach_speed(plan, state, obs.time_s)))
             return
         cruising = state.cruise_junction_id == plan.junction_id and state.dist_past_junction_m is not None
         if cruising:
@@ -334,6 +365,8 @@ class ThresholdController:
         self._finish(plan, commands)
         if step.action == "leave":  # it ended up ahead of the vehicle it was to follow
             commands.append(LeavePlatoon(plan.vehicle_id))
+            if touched is not None:
+                touched.add(plan.vehicle_id)
 
     def _approach_speed(self, plan: _Plan, state: VehicleState, now_s: float) -> float:
         """Re-plan the catch-up from the measured state; hold what covers the profile's next period.
@@ -350,9 +383,10 @@ class ThresholdController:
         left_s = plan.target_time_s - now_s
         cap = ctx.v_cap_mps
         v_now = min(max(state.speed_mps, 0.0), cap)
-        held = self._planned_speed(plan, distance, v_now, now_s)
-        if held is not None:
-            return held
+        if self.replan_tolerance_s > 0.0:
+            held = self._planned_speed(plan, distance, v_now, now_s)
+            if held is not None:
+                return held
         profile = planner.profile(distance, left_s, v_now, ctx.v0_mps)
         if profile.status == "late":
             # the status alone needs no solving for the cruise speed
@@ -388,6 +422,15 @@ class ThresholdController:
     def _finish(self, plan: _Plan, commands: list[Command]) -> None:
         commands.append(ReleaseSpeed(plan.vehicle_id))
         del self._plans[plan.vehicle_id]
+
+
+def _note_links(command: Command, touched: set[str]) -> None:
+    """Add the vehicles next to whose links ``command`` may change roles (joins and leaves)."""
+    if isinstance(command, JoinPlatoon):
+        touched.add(command.vehicle_id)
+        touched.add(command.leader_id)
+    elif isinstance(command, LeavePlatoon):
+        touched.add(command.vehicle_id)
 
 
 def _gap_s(value: float) -> float:
