@@ -68,10 +68,11 @@ def poisson_part(scen, rates_vph: dict[str, float]) -> dict[str, Any]:
 
     p = scen.params
     cost = cost_model(p)
-    out = {}
+    out, scans = {}, {}
     for jid, rate in rates_vph.items():
         args = (p.d1_m, p.d2_m, p.v0_mps, p.v_cap_mps, p.eta, "complete", p.accel_mps2, p.decel_mps2, rate)
-        res = optimal_threshold(cost, *args, gap_s=p.platoon_gap_s, max_platoon_size=p.max_platoon_size)
+        kw = {"gap_s": p.platoon_gap_s, "max_platoon_size": p.max_platoon_size, "scan_memo": scans}
+        res = optimal_threshold(cost, *args, **kw)
         out[jid] = {
             "optimal_threshold_s": res.optimal_threshold_s,
             "expected_cost_g_per_vehicle": res.expected_cost_g_per_vehicle,
@@ -176,14 +177,13 @@ def bound_inputs(scen, folder: Path):
 
 def bounds_part(inputs) -> dict[str, Any]:
     """ΔF1, ΔF2 and platoons of the clairvoyant and the network bound, in total and per junction."""
-    from platoonopt.experiments import bound
     from platoonopt.experiments.bound import clairvoyant_bound
     from platoonopt.experiments.network_bound import network_bound
 
-    getattr(bound, "_TABLE_MEMO", {}).clear()  # the detections seen for the first time, as in compare
-    out = {}
+    out: dict[str, Any] = {}
+    tables: dict = {}  # both bounds price the same vehicles' arrival tables, as in compare
     for name, solve in (("clairvoyant", clairvoyant_bound), ("network", network_bound)):
-        res = solve(*inputs)
+        res = solve(*inputs, tables)
         out[name] = {
             "delta_f1_g": res.delta_f1_g,
             "delta_f2_g": res.delta_f2_g,

@@ -169,22 +169,18 @@ class SharedScanCost:
         return kept.copy()
 
 
-#: The shared member costs of the last two cost models (:func:`shared_scan_cost`).
-_SHARED: dict[tuple, SharedScanCost] = {}
-
-
-def shared_scan_cost(key: tuple, member_cost_g: MemberCost) -> MemberCost:
+def shared_scan_cost(key: tuple, member_cost_g: MemberCost, memo: dict | None) -> MemberCost:
     """The :class:`SharedScanCost` of the member cost named ``key`` (hashable: the cost model and every
-    input the cost depends on), ``member_cost_g`` wrapped the first time; the two latest are kept.
-    An unhashable key (a cost model that cannot be hashed) gives ``member_cost_g`` itself."""
+    input the cost depends on) in the caller's ``memo``, ``member_cost_g`` wrapped the first time.
+    No memo, or an unhashable key (a cost model that cannot be hashed), gives ``member_cost_g``."""
+    if memo is None:
+        return member_cost_g
     try:
-        shared = _SHARED.get(key)
+        shared = memo.get(key)
     except TypeError:
         return member_cost_g
     if shared is None:
-        if len(_SHARED) >= 2:
-            _SHARED.pop(next(iter(_SHARED)))
-        shared = _SHARED[key] = SharedScanCost(member_cost_g)
+        shared = memo[key] = SharedScanCost(member_cost_g)
     return shared
 
 

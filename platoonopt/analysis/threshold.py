@@ -120,6 +120,7 @@ def optimal_threshold(
     *,
     gap_s: float = 0.0,
     max_platoon_size: int = _DEFAULTS.max_platoon_size,
+    scan_memo: dict | None = None,
 ) -> ThresholdResult:
     """The threshold r of the paper's rule "coordinate when t_f − t_l < r" that minimizes fuel.
 
@@ -132,6 +133,8 @@ def optimal_threshold(
     With ``arrival_rate_vph`` (CAVs per hour over both approaches of the junction) the threshold
     minimizes :func:`expected_cost_g` on the same interval (81-point scan, then golden section, with
     r* itself as one more candidate: it is the optimum's λ → 0 limit, however small it is).
+    Calls at several rates for the same pair model may share one ``scan_memo`` (a dict, e.g. one
+    per comparison): their 81-point scans evaluate the same headways, which are then priced once.
     """
     p = _validated(
         fuel_model,
@@ -180,7 +183,7 @@ def optimal_threshold(
     if arrival_rate_vph is not None:
         lam = arrival_rate_vph / 3600.0
         pair = (fuel_model, variant, d1_m, d2_m, v0_mps, v_cap_mps, eta, accel_mps2, decel_mps2, gap_s)
-        shared = shared_scan_cost(pair, tc)  # rates of one junction share their scans
+        shared = shared_scan_cost(pair, tc, scan_memo)  # rates of one pair model share their scans
         r_opt, cost = minimize_on_interval(
             lambda r: expected_cost_per_vehicle_g(r, lam, shared, max_platoon_size, d1_m / v0_mps),
             hf,

@@ -145,19 +145,21 @@ def clairvoyant_bound(
     junctions: Sequence[JunctionInfo],
     fuel_model: object,
     settings: BoundSettings,
+    tables: dict | None = None,
 ) -> BoundResult:
     """Optimal pairing in hindsight over ``detections`` (columns as :func:`detections_from_events`;
     ``speed_mps`` and ``route_edges`` optional: V0 and "shares all of D2" when absent).
 
     ``settings.late_join_s`` lets a trailing member join up to that long after its slot by chasing,
     priced as in the MPC's pairing (:func:`platoonopt.controllers.downstream.late_member_cost_g`),
-    also past the end of the shared road with ``chase_beyond_platoon``.
+    also past the end of the shared road with ``chase_beyond_platoon``. ``tables`` (a dict) keeps
+    each vehicle's arrival tables for the next bound of the same detections (:func:`junction_vehicles`).
     """
     per_junction, members = [], []
     f1_total = f2_total = 0.0
     for info in junctions:
         rows = detections[detections["junction_id"] == info.junction_id].sort_values(["time_s", "vehicle_id"])
-        vehicles = junction_vehicles(rows, info, fuel_model, settings)
+        vehicles = junction_vehicles(rows, info, fuel_model, settings, tables)
         f1, f2, platoons = solve_junction(vehicles, settings.pairing(fuel_model, info), settings)
         formed = sum(len(platoon.vehicle_ids) > 1 for platoon in platoons)
         per_junction.append((info.junction_id, len(vehicles), formed, f1, f2))
@@ -176,47 +178,54 @@ def clairvoyant_bound(
 
 
 def junction_vehicles(
-    rows: pd.DataFrame, info: JunctionInfo, fuel_model: object, settings: BoundSettings
+    rows: pd.DataFrame,
+    info: JunctionInfo,
+    fuel_model: object,
+    settings: BoundSettings,
+    tables: dict | None = None,
 ) -> list[tuple[float, PairingVehicle]]:
-    """(detection time, pairing vehicle) of each detection at one junction, in detection order."""
+    """(detection time, pairing vehicle) of each detection at one junction, in detection order.
+
+    A vehicle's arrival tables depend only on D1, its speed, the maneuver limits and the cost model:
+    with ``tables`` (a dict the caller keeps, e.g. for both bounds of one seed) they are computed
+    once per set of those and shared (their arrays read-only)."""
     gentle, hard = settings.maneuvers()
     vehicles = []
     for row in rows.itertuples(index=False):
         speed = float(getattr(row, "speed_mps", settings.v0_mps))
         speed = settings.v0_mps if not np.isfinite(speed) else min(max(speed, 0.0), settings.v_cap_mps)
-        table = _vehicle_table(info.d1_m, speed, gentle, hard, fuel_model)
+        table = _vehicle_table(info.d1_m, speed, gentle, hard, fuel_model, tables)
         route = tuple(getattr(row, "route_edges", ()) or ())
         vehicles.append((float(row.time_s), PairingVehicle(str(row.vehicle_id), table, route)))
     return vehicles
 
 
-#: Arrival tables kept for the next bound of the same detections (the network bound after the
-#: per-junction one); the memo is emptied when it holds this many.
-_TABLE_MEMO_SIZE = 2048
-_TABLE_MEMO: dict[tuple, ArrivalTable] = {}
-
-
 def _vehicle_table(
-    d1_m: float, speed_mps: float, gentle: ManeuverLimits, hard: ManeuverLimits, fuel_model: object
+    d1_m: float,
+    speed_mps: float,
+    gentle: ManeuverLimits,
+    hard: ManeuverLimits,
+    fuel_model: object,
+    memo: dict | None = None,
 ) -> ArrivalTable:
-    """The envelope of a vehicle's gentle and hard arrival tables, computed once per set of inputs
-    (its arrays read-only, as they are shared)."""
-    key = (float(d1_m), float(speed_mps), gentle, hard, fuel_model)
-    try:
-        table = _TABLE_MEMO.get(key)
-    except TypeError:  # a cost model that cannot be hashed: no memo
-        key, table = None, None
+    """The envelope of a vehicle's gentle and hard arrival tables, kept in ``memo`` when given (its
+    arrays then read-only, as they are shared)."""
+    key: tuple | None = (float(d1_m), float(speed_mps), gentle, hard, fuel_model)
+    table = None
+    if memo is not None:
+        try:
+            table = memo.get(key)
+        except TypeError:  # a cost model that cannot be hashed: no memo
+            key = None
     if table is None:
         table = envelope(
             arrival_table(d1_m, speed_mps, gentle, fuel_model),
             arrival_table(d1_m, speed_mps, hard, fuel_model),
         )
-        if key is not None:
+        if memo is not None and key is not None:
             for values in (table.duration_s, table.fuel_g, table.cruise_speed_mps):
                 values.setflags(write=False)
-            if len(_TABLE_MEMO) >= _TABLE_MEMO_SIZE:
-                _TABLE_MEMO.clear()
-            _TABLE_MEMO[key] = table
+            memo[key] = table
     return table
 
 

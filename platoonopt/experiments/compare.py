@@ -379,21 +379,24 @@ def _poisson_optima(
     fuel: Any, p: Any, variant: str, detections: Mapping[str, int], n_seeds: int
 ) -> dict[str, dict[str, Any]]:
     """Per junction: the CAV arrival rate measured in the ``none`` runs and its Poisson optimum r."""
-    poisson = {}
+    poisson, scans = {}, {}  # the junctions share one pair model: their scans are priced once
     for jid, count in detections.items():
         rate = count / n_seeds * 3600.0 / p.duration_s
-        r_opt = _analytic(fuel, p, variant, rate).optimal_threshold_s if rate > 0 else None
+        r_opt = _analytic(fuel, p, variant, rate, scans).optimal_threshold_s if rate > 0 else None
         poisson[jid] = {"arrival_rate_vph": rate, "optimal_threshold_s": r_opt}
     return poisson
 
 
-def _analytic(fuel: Any, p: Any, variant: str, rate_vph: float | None = None) -> Any:
+def _analytic(
+    fuel: Any, p: Any, variant: str, rate_vph: float | None = None, scans: dict | None = None
+) -> Any:
     """:func:`platoonopt.analysis.optimal_threshold` for run parameters ``p`` (pair break-even without
     an arrival rate, the Poisson optimum with one)."""
     from platoonopt.analysis.threshold import optimal_threshold
 
     args = (p.d1_m, p.d2_m, p.v0_mps, p.v_cap_mps, p.eta, variant, p.accel_mps2, p.decel_mps2, rate_vph)
-    return optimal_threshold(fuel, *args, gap_s=p.platoon_gap_s, max_platoon_size=p.max_platoon_size)
+    kw = {"gap_s": p.platoon_gap_s, "max_platoon_size": p.max_platoon_size, "scan_memo": scans}
+    return optimal_threshold(fuel, *args, **kw)
 
 
 def _grid(values: Sequence[float]) -> tuple[float, ...]:

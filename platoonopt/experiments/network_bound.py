@@ -43,9 +43,10 @@ def network_bound(
     junctions: Sequence[JunctionInfo],
     fuel_model: object,
     settings: BoundSettings,
+    tables: dict | None = None,
 ) -> BoundResult:
-    """Hindsight pairing over ``detections`` (as :func:`~.bound.clairvoyant_bound`) with platoons
-    valued across the cascade and every platooned metre credited once."""
+    """Hindsight pairing over ``detections`` (as :func:`~.bound.clairvoyant_bound`, ``tables`` too)
+    with platoons valued across the cascade and every platooned metre credited once."""
     positions = corridor_positions_m(junctions)
     horizons = cascade_horizons_m(junctions)
     credited: dict[str, float] = {}  # vehicle -> corridor position (m) its platooning is credited up to
@@ -57,7 +58,7 @@ def network_bound(
         pairing = network_settings(settings.pairing(fuel_model, info), horizons[jid])
         vehicles = [
             (t, dataclasses.replace(v, credited_m=max(credited.get(v.vehicle_id, pos_m) - pos_m, 0.0)))
-            for t, v in junction_vehicles(rows, info, fuel_model, settings)
+            for t, v in junction_vehicles(rows, info, fuel_model, settings, tables)
         ]
         routes = {v.vehicle_id: v.route_edges for _, v in vehicles}
         f1, f2, platoons = solve_junction(vehicles, pairing, settings)

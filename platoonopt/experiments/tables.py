@@ -274,8 +274,9 @@ def bound_frame(
             settings = bound_settings(p, ctx, fuel_model)
             none_g = float(none_rows.loc[seed, "total_fuel_g"])
             row: list[Any] = [seed, none_g]
+            shared: dict = {}  # both bounds price the same vehicles' arrival tables
             for solve in (clairvoyant_bound, network_bound):
-                res = solve(det, ctx.junctions, fuel_model, settings)
+                res = solve(det, ctx.junctions, fuel_model, settings, shared)
                 platoons = int(res.junctions["platoons"].sum()) if len(res.junctions) else 0
                 row += [res.delta_f1_g, res.delta_f2_g, res.fuel_bound_g(none_g), platoons]
             rows.append(tuple(row))

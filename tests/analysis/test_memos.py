@@ -77,12 +77,16 @@ def test_a_vehicle_table_kept_for_the_next_bound_equals_a_fresh_envelope() -> No
     gentle = ManeuverLimits(5.0, 17.8816, 0.5, 0.3, 13.4112)
     hard = ManeuverLimits(5.0, 17.8816, 0.5, 1.0, 13.4112)
     fresh = envelope(arrival_table(1000.0, 13.2, gentle, HDV), arrival_table(1000.0, 13.2, hard, HDV))
+    memo: dict = {}
     for _ in range(2):
-        kept = _vehicle_table(1000.0, 13.2, gentle, hard, HDV)
+        kept = _vehicle_table(1000.0, 13.2, gentle, hard, HDV, memo)
         assert np.array_equal(kept.duration_s, fresh.duration_s) and np.array_equal(kept.fuel_g, fresh.fuel_g)
         assert kept.baseline_fuel_g == fresh.baseline_fuel_g
+    assert len(memo) == 1 and _vehicle_table(1000.0, 13.2, gentle, hard, HDV, memo) is kept
     with pytest.raises(ValueError):
         kept.fuel_g[0] = 0.0  # shared between bounds: read-only
+    alone = _vehicle_table(1000.0, 13.2, gentle, hard, HDV)  # no memo: a fresh, writable table
+    assert alone is not kept and alone.fuel_g.flags.writeable
 
 
 @pytest.mark.parametrize(
