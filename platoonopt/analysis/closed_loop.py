@@ -240,7 +240,9 @@ def platooned_distance_m(distance_m: ArrayLike, d1_m: float, d2_m: float) -> np.
 
 
 def settled_gap_m(k: int, v0_mps: float, r2_m: float) -> float:
-    """Gap (m, bumper to bumper) at which the k-th member settles behind its predecessor at V0.
+    """Gap (m) at which the k-th member settles behind its predecessor at V0, as SUMO's car following
+    and ``getLeader`` measure it: bumper to bumper net of the follower's minGap, the gap the ledger
+    compares with r2. (:func:`platoonopt.scenario.drafting.cacc_bumper_gap_m` adds minGap.)
 
     The CACC follower type keeps ``tau·v`` with tau = ``CACC_GAP_FRACTION``·r2/V0 behind a CACC
     predecessor (members k >= 2), i.e. 0.9·r2; behind the platoon leader, which is not CACC, SUMO's CACC

@@ -82,8 +82,10 @@ def banding_error(model: EnergyModel, v_mps: float, position: str, gap_m: np.nda
 
 
 # ---------------------------------------------------------------------- the model side's cost
-def settled_gap_m(r2_m: float) -> float:
-    """Bumper-to-bumper gap (m) of a settled CACC follower at V0, as the cost model prices it.
+def cacc_bumper_gap_m(r2_m: float) -> float:
+    """Bumper-to-bumper gap (m) of a settled CACC follower at V0, minGap included, as the drag
+    reduction is priced. (:func:`platoonopt.analysis.closed_loop.settled_gap_m` is SUMO's
+    car-following gap, net of minGap, which the ledger compares with r2.)
 
     SUMO's CACC keeps ``tau·v`` with ``tau = CACC_GAP_FRACTION·r2_m / v0_mps``
     (:func:`platoonopt.scenario.demand.vtype_elements`), i.e. ``CACC_GAP_FRACTION·r2_m`` at V0, plus the
@@ -101,13 +103,13 @@ def cost_model(params: object) -> object:
     """The model side's :class:`~platoonopt.consumption.CostModel` for run parameters ``params``.
 
     ``powertrain="electric"``: the shipped electric truck (:meth:`EnergyModel.electric_truck`) with its
-    platoon saving at :func:`settled_gap_m`, in Wh. Otherwise the HBEFA fuel model of
+    platoon saving at :func:`cacc_bumper_gap_m`, in Wh. Otherwise the HBEFA fuel model of
     ``cav_emission_class``, in g.
     """
     if getattr(params, "powertrain", "hbefa") == "electric":
         from platoonopt.consumption import PlatoonEnergy
 
-        return PlatoonEnergy(EnergyModel.electric_truck(), settled_gap_m(params.r2_m))  # type: ignore[attr-defined]
+        return PlatoonEnergy(EnergyModel.electric_truck(), cacc_bumper_gap_m(params.r2_m))  # type: ignore[attr-defined]
     from platoonopt.fuel import FuelModel
 
     return FuelModel.from_sumo(params.cav_emission_class)  # type: ignore[attr-defined]

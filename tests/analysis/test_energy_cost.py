@@ -22,12 +22,12 @@ from platoonopt.errors import ConfigError
 from platoonopt.fuel import FuelModel
 from platoonopt.params import RunParams
 from platoonopt.scenario.demand import CACC_GAP_FRACTION
-from platoonopt.scenario.drafting import cost_model, settled_gap_m
+from platoonopt.scenario.drafting import cacc_bumper_gap_m, cost_model
 from platoonopt.sumo.cacc import CACC_CLOSING_MARGIN_MPS
 
 P = RunParams(powertrain="electric")
 TRUCK = EnergyModel.electric_truck()
-MODEL = PlatoonEnergy(TRUCK, settled_gap_m(P.r2_m))
+MODEL = PlatoonEnergy(TRUCK, cacc_bumper_gap_m(P.r2_m))
 V0, CAP, A, B = P.v0_mps, P.v_cap_mps, P.accel_mps2, P.decel_mps2
 
 
