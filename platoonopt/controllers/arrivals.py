@@ -22,7 +22,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from platoonopt.controllers.maneuver import ArrivalTable, ManeuverLimits
+from platoonopt.controllers.maneuver import (
+    ArrivalTable,
+    ManeuverLimits,
+    single_option_duration_s,
+    single_option_table,
+)
 from platoonopt.errors import check_range
 
 _GL_NODES, _GL_WEIGHTS = np.polynomial.legendre.leggauss(8)
@@ -91,16 +96,9 @@ class ArrivalTabulator:
         dist_m: float, vs: float, accel: float, v_arrive: float, g_start: np.ndarray, g_arrive: np.ndarray
     ) -> ArrivalTable:
         """The one maneuver of a vehicle too close to change speed fully (``arrival_table``'s)."""
-        duration = (v_arrive - vs) / accel if v_arrive != vs else dist_m / max(vs, 1e-9)
         row = 0 if accel > 0 else 1
         fuel = float(g_arrive[row] - g_start[row])
-        return ArrivalTable(
-            duration_s=np.array([duration]),
-            fuel_g=np.array([fuel]),
-            cruise_speed_mps=np.array([v_arrive]),
-            baseline_duration_s=float(duration),
-            baseline_fuel_g=fuel,
-        )
+        return single_option_table(single_option_duration_s(dist_m, vs, accel, v_arrive), fuel, v_arrive)
 
 
 def _same_grid(tabulators: Sequence[ArrivalTabulator]) -> bool:

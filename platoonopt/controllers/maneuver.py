@@ -184,14 +184,25 @@ def arrival_table(
 def _single_option(dist_m: float, vs: float, limits: ManeuverLimits, fuel_model: object) -> ArrivalTable:
     accel = limits.accel_mps2 if limits.v_end_mps >= vs else -limits.decel_mps2
     v_arrive = float(np.sqrt(max(vs * vs + 2.0 * accel * dist_m, 0.0)))
-    duration = (v_arrive - vs) / accel if v_arrive != vs else dist_m / max(vs, 1e-9)
+    duration = single_option_duration_s(dist_m, vs, accel, v_arrive)
     fuel = float(ramp_fuel_g(fuel_model, np.array(vs), np.array(accel), np.array(duration)))
+    return single_option_table(duration, fuel, v_arrive)
+
+
+def single_option_duration_s(dist_m: float, vs: float, accel: float, v_arrive: float) -> float:
+    """Duration (s) of the one maneuver of a vehicle too close to change speed fully: constant
+    ``accel`` from ``vs`` to ``v_arrive`` over ``dist_m`` (cruising when the two are equal)."""
+    return (v_arrive - vs) / accel if v_arrive != vs else dist_m / max(vs, 1e-9)
+
+
+def single_option_table(duration_s: float, fuel_g: float, v_arrive_mps: float) -> ArrivalTable:
+    """The arrival table of that one maneuver: its duration and fuel are also the baseline's."""
     return ArrivalTable(
-        duration_s=np.array([duration]),
-        fuel_g=np.array([fuel]),
-        cruise_speed_mps=np.array([v_arrive]),
-        baseline_duration_s=float(duration),
-        baseline_fuel_g=fuel,
+        duration_s=np.array([duration_s]),
+        fuel_g=np.array([fuel_g]),
+        cruise_speed_mps=np.array([v_arrive_mps]),
+        baseline_duration_s=float(duration_s),
+        baseline_fuel_g=fuel_g,
     )
 
 
