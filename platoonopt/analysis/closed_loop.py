@@ -42,7 +42,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
-from platoonopt.analysis.arrivals import MemberCost, expected_cost_fn, minimize_on_interval, positionwise_cost
+from platoonopt.analysis.arrivals import (
+    MemberCost,
+    expected_cost_fn,
+    expected_cost_per_vehicle_g,
+    minimize_on_interval,
+    positionwise_cost,
+)
 from platoonopt.analysis.increments import checked_inputs
 from platoonopt.analysis.profile_fuel import FuelIntegrator, round_trip_fuel_g, shortest_time_s
 from platoonopt.errors import ConfigError, check_range
@@ -141,7 +147,14 @@ class ClosedLoopJunction:
     ) -> ClosedLoopJunction:
         """A junction of this geometry and truck rate under run parameters ``params``."""
         shared = (
-            "v0_mps v_cap_mps eta accel_mps2 decel_mps2 max_platoon_size value_of_time_g_per_s r2_m".split()
+            "v0_mps",
+            "v_cap_mps",
+            "eta",
+            "accel_mps2",
+            "decel_mps2",
+            "max_platoon_size",
+            "value_of_time_g_per_s",
+            "r2_m",
         )
         values = {name: getattr(params, name) for name in shared}
         return cls(
@@ -416,9 +429,8 @@ def closed_loop_cost_g(threshold_s: float, fuel_model: FuelModel, junction: Clos
     """
     r = check_range("threshold_s", threshold_s, 0.0, BOUNDS["threshold_s"].hi)
     cost = closed_loop_member_cost_fn(fuel_model, junction)
-    return expected_cost_fn(
-        junction.arrival_rate_vph / 3600.0, cost, junction.max_platoon_size, junction.t0_s
-    )(r)
+    lam = junction.arrival_rate_vph / 3600.0
+    return expected_cost_per_vehicle_g(r, lam, cost, junction.max_platoon_size, junction.t0_s)
 
 
 # ---------------------------------------------------------------------- optimal threshold

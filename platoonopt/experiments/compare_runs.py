@@ -95,9 +95,3 @@ def slow_first(grids: Sequence[Mapping[str, Sequence[Any]]]) -> list[Mapping[str
         return len(SLOW_CONTROLLERS)
 
     return sorted(grids, key=rank)
-
-
-def controllers_of(grids: Sequence[Mapping[str, Sequence[Any]]], table: pd.DataFrame) -> pd.DataFrame:
-    """The rows of ``table`` whose controller one of ``grids`` names."""
-    names = {str(c) for g in grids for c in g.get("controller", ())}
-    return table[table["controller"].isin(names)]
