@@ -12,6 +12,17 @@ import pytest
 from platoonopt.cli.compare_cmd import DEFAULT_DURATION_S, parse_grid_s
 
 ARGS = ["--seeds", "1", "--duration-s", "200", "--grid-s", "0,5", "--workers", "2", "--quiet"]
+#: The policies of a comparison on the grid 0, 5 s, in the order of its table and JSON.
+POLICIES = [
+    "none",
+    "threshold_0",
+    "threshold_5",
+    "threshold_best",
+    "threshold_r*",
+    "threshold_size",
+    "mpc",
+    "mpc_network",
+]
 
 
 def _cli(*args: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -30,16 +41,7 @@ def saved(tmp_path_factory) -> tuple[Path, dict]:
 
 def test_json_maps_every_policy_to_fuel_and_saving(saved) -> None:
     _, data = saved
-    assert list(data["policies"]) == [
-        "none",
-        "threshold_0",
-        "threshold_5",
-        "threshold_best",
-        "threshold_r*",
-        "threshold_size",
-        "mpc",
-        "mpc_network",
-    ]
+    assert list(data["policies"]) == POLICIES
     for row in data["policies"].values():
         assert isinstance(row["total_fuel_g"], float) and row["total_fuel_g"] > 0
         assert isinstance(row["saving_vs_none_pct"], float)
@@ -62,16 +64,7 @@ def test_out_holds_tables_and_json_and_a_rerun_reuses_the_runs(saved) -> None:
     lines = proc.stdout.splitlines()
     assert lines[0].startswith("single-junction · seeds 0 · 200 s simulated")
     table = [ln.split()[0] for ln in lines[3:11]]
-    assert table == [
-        "none",
-        "threshold_0",
-        "threshold_5",
-        "threshold_best",
-        "threshold_r*",
-        "threshold_size",
-        "mpc",
-        "mpc_network",
-    ]
+    assert table == POLICIES
     assert any(ln.startswith("clairvoyant bound:") for ln in lines)
     assert any(ln.startswith("network bound:") for ln in lines)
     assert any(ln.startswith("best threshold on the grid:") for ln in lines)
